@@ -1,0 +1,1 @@
+"""Reinforcement-learning baselines (install the `rl` extra)."""

@@ -1,0 +1,93 @@
+"""What one tracker believes: objects with belief ids, and every agent.
+
+Belief ids are the tracker's own; they are never the simulator's object ids.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+from typing import Iterator
+
+from ..core.layout import Layout
+from ..core.state import Pos
+
+COOK_STATES = ("idle", "cooking", "ready")
+
+
+@dataclass(slots=True)
+class BelievedObject:
+    """One believed object.
+
+    ``holder`` is the agent index holding it, or None when it lies on a counter or in a pot.
+    Soups carry ``ingredients`` (sorted), ``cook_state`` (idle / cooking / ready) and
+    ``cook_tick`` / ``cook_time`` in ticks (-1 while idle). ``exists`` turns False once the
+    object is believed consumed (an ingredient potted, a dish plated) or delivered.
+    ``last_seen`` is the tick the object was last observed.
+    """
+
+    id: int
+    kind: str
+    position: Pos
+    holder: int | None = None
+    ingredients: tuple[str, ...] = ()
+    cook_state: str = "idle"
+    cook_tick: int = -1
+    cook_time: int = -1
+    exists: bool = True
+    last_seen: int = 0
+
+
+@dataclass(slots=True)
+class BelievedAgent:
+    """One agent: cell, facing, the belief id of what it holds (or None), its inferred goal."""
+
+    position: Pos
+    orientation: Pos
+    held: int | None = None
+    goal: str | None = None
+
+
+@dataclass(slots=True)
+class Belief:
+    """A belief state at one tick: ``objects`` by belief id and ``agents`` in agent order."""
+
+    layout: Layout
+    timestep: int = 0
+    objects: dict[int, BelievedObject] = field(default_factory=dict)
+    agents: list[BelievedAgent] = field(default_factory=list)
+    next_id: int = 0
+
+    def copy(self) -> Belief:
+        """An independent copy (objects and agents are copied, the layout is shared)."""
+        return Belief(
+            self.layout,
+            self.timestep,
+            {i: replace(o) for i, o in self.objects.items()},
+            [replace(a) for a in self.agents],
+            self.next_id,
+        )
+
+    def existing(self, kind: str | None = None) -> Iterator[BelievedObject]:
+        """Objects believed to still exist, optionally of one kind."""
+        for o in self.objects.values():
+            if o.exists and (kind is None or o.kind == kind):
+                yield o
+
+    def loose(self, kind: str) -> Iterator[BelievedObject]:
+        """Existing objects of a kind that nobody holds and that are not in a pot."""
+        pots = self.layout._pot_set
+        for o in self.objects.values():
+            if o.exists and o.kind == kind and o.holder is None and o.position not in pots:
+                yield o
+
+    def held_by(self, agent: int) -> BelievedObject | None:
+        """The object this agent is believed to hold, or None."""
+        i = self.agents[agent].held
+        return None if i is None else self.objects.get(i)
+
+    def pot_soup(self, pot: Pos) -> BelievedObject | None:
+        """The soup believed to be in the pot at this cell, or None for an empty pot."""
+        for o in self.objects.values():
+            if o.exists and o.kind == "soup" and o.holder is None and o.position == pot:
+                return o
+        return None

@@ -1,0 +1,1 @@
+"""Interop with other Overcooked implementations."""

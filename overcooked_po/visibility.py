@@ -1,0 +1,610 @@
+"""Views and visibility masks (RULES.md section 3).
+
+A view is a kind and a radius in cells: ``V<r>`` a 90-degree cone, ``O<r>`` a disc, ``D<r>`` a
+half-disc in front of the agent, or ``full`` (everything). A cell at offset ``(dx, dy)`` cells
+from the agent is visible when ``dx**2 + dy**2 <= r**2`` (inclusive) and
+
+- ``O``: always;
+- ``D``: it lies in the half-plane in front, including the line through the agent perpendicular
+  to the facing (facing E: ``dx >= 0``; facing N: ``dy <= 0``);
+- ``V``: it lies in the 90-degree cone in front, including its diagonals (facing E:
+  ``dx >= 0 and |dy| <= |dx|``; facing N: ``dy <= 0 and |dx| <= |dy|``).
+
+The agent's own cell is always visible. Coordinates are ``(x, y)`` in cells, x to the right,
+y downward; orientations are ``(dx, dy)`` unit tuples N ``(0, -1)``, S ``(0, 1)``,
+E ``(1, 0)``, W ``(-1, 0)``. Masks are numpy bool arrays of shape ``(height, width)`` indexed
+``[y, x]``.
+
+Line of sight (an extension, off by default; written ``D4+los``): the board's terrain decides
+which cells are opaque (every cell that is not floor, i.e. not ``' '`` and not a digit; counters,
+pots, stations, dispensers and items on counters all block). Cell ``(x, y)`` is the closed unit
+square of side 1 centred on the point ``(x, y)``. A target cell is in line of sight of the
+agent's cell when the straight segment between the two cell centres
+
+1. passes through the interior of no opaque cell other than the agent's cell and the target's
+   cell (so a counter can itself be seen, its surface, but hides what lies behind it), and
+2. passes exactly through no grid corner both of whose *grazed* cells are opaque. Where the
+   segment passes through a corner it enters the two diagonally opposite cells and only touches
+   the other two (the grazed cells) at that single point. Grazing the corner of one opaque cell
+   does not block; two opaque cells that meet at the corner the segment passes through leave no
+   gap and block.
+
+Touching an opaque cell's edge or corner never blocks otherwise (a segment between cell centres
+meets edges only at single points). The rule is exact (integer arithmetic), deterministic and
+symmetric: A sees B's cell iff B sees A's cell, and it is invariant under the board's mirror and
+90-degree symmetries. The agent's own cell is always visible. A cell is visible under a ``+los``
+view when the view's geometry covers it and it is in line of sight.
+
+Masks are never recomputed per step: a :class:`MaskTable` precomputes every (position,
+orientation) mask of a view on a board once, and :func:`visible_mask` looks tables up in a
+cache. Returned arrays are read-only views into the table.
+"""
+
+from __future__ import annotations
+
+import functools
+import numbers
+import re
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, NamedTuple, TypeAlias
+
+import numpy as np
+
+from overcooked_po.core.errors import ObservationError, ViewError
+
+if TYPE_CHECKING:
+    from overcooked_po.core.layout import Layout
+    from overcooked_po.core.state import GameState, Obj
+
+__all__ = [
+    "ORIENTATIONS",
+    "PAPER_ROBOT_VIEWS",
+    "USER_VIEW",
+    "MaskTable",
+    "Observation",
+    "SeenObject",
+    "SeenPlayer",
+    "View",
+    "ViewLike",
+    "filter_objects",
+    "line_of_sight",
+    "make_observation",
+    "mask_table",
+    "observe",
+    "opaque_cells",
+    "orientation_index",
+    "visible_mask",
+]
+
+Pos: TypeAlias = tuple[int, int]
+
+#: The four facings as ``(dx, dy)``, in the index order of ``MaskTable.masks[..., o]``:
+#: N, S, E, W (the same order as the move actions 0..3 and ``core.state.ORIENTATIONS``).
+ORIENTATIONS: tuple[Pos, ...] = ((0, -1), (0, 1), (1, 0), (-1, 0))
+_ORIENTATION_INDEX: dict[Pos, int] = {o: i for i, o in enumerate(ORIENTATIONS)}
+_ORIENTATION_TEXT = "N (0, -1), S (0, 1), E (1, 0) or W (-1, 0)"
+
+#: The paper's 14 robot view conditions (O9 is "full" and D9 "half" on an 11x5 board).
+PAPER_ROBOT_VIEWS: tuple[str, ...] = (
+    *("O9", "O6", "O5", "O4", "O3"),
+    *("D9", "D6", "D5", "D4", "D3"),
+    *("V6", "V5", "V4", "V3"),
+)
+#: The human participant's view in the study.
+USER_VIEW = "D4"
+
+_KINDS = ("V", "O", "D", "full")
+_LOS_SUFFIX = "+los"
+_ALLOWED_FORMS = (
+    "allowed forms: 'V<r>', 'O<r>' or 'D<r>' with a whole radius r >= 0 in cells "
+    "(e.g. 'V3', 'O4', 'D4'; case-insensitive), 'full', any of these followed by '+los' for "
+    "line of sight (e.g. 'D4+los'), or a View"
+)
+_VIEW_RE = re.compile(
+    r"(?:(?P<kind>[VOD])(?P<radius>0|[1-9][0-9]*)|(?P<full>full))(?P<los>\+los)?",
+    re.IGNORECASE | re.ASCII,
+)
+
+
+@dataclass(frozen=True)
+class View:
+    """A view: ``kind`` in ``{"V", "O", "D", "full"}``, ``radius`` in cells (``None`` for full).
+
+    ``line_of_sight`` switches on occlusion by the terrain (see the module docstring).
+    ``str(view)`` is the canonical spec (``"D4"``, ``"full"``, ``"V3+los"``) and
+    ``View.parse(str(view)) == view``.
+    """
+
+    kind: str
+    radius: int | None = None
+    line_of_sight: bool = False
+
+    def __post_init__(self) -> None:
+        if self.kind not in _KINDS:
+            raise ViewError(f"invalid view kind {self.kind!r}: expected one of {_KINDS}")
+        if self.kind == "full":
+            if self.radius is not None:
+                raise ViewError(f"a 'full' view has no radius, got radius={self.radius!r}")
+        else:
+            r = self.radius
+            if isinstance(r, bool) or not isinstance(r, numbers.Integral) or r < 0:
+                raise ViewError(
+                    f"invalid view radius {r!r} for kind {self.kind!r}: expected a whole "
+                    "number of cells >= 0"
+                )
+            object.__setattr__(self, "radius", int(r))
+        if not isinstance(self.line_of_sight, (bool, np.bool_)):
+            raise ViewError(f"invalid line_of_sight {self.line_of_sight!r}: expected a bool")
+        object.__setattr__(self, "line_of_sight", bool(self.line_of_sight))
+
+    @classmethod
+    def parse(cls, spec: ViewLike) -> View:
+        """Parse ``"V3"``, ``"o4"``, ``"D4+los"``, ``"full"`` (radius in cells) or pass a View."""
+        if isinstance(spec, View):
+            return spec
+        if not isinstance(spec, str):
+            raise ViewError(
+                f"invalid view {spec!r} (a {type(spec).__name__}, not a string); {_ALLOWED_FORMS}"
+            )
+        return _parse_str(spec)
+
+    def __str__(self) -> str:
+        base = "full" if self.kind == "full" else f"{self.kind}{self.radius}"
+        return base + (_LOS_SUFFIX if self.line_of_sight else "")
+
+    def covers(self, dx: int, dy: int, orientation: Pos) -> bool:
+        """Whether the view's geometry covers offset ``(dx, dy)`` cells, ignoring occlusion."""
+        fx, fy = ORIENTATIONS[orientation_index(orientation)]
+        return bool(_covers(self, np.asarray(dx), np.asarray(dy), fx, fy))
+
+
+ViewLike: TypeAlias = str | View
+
+
+@functools.lru_cache(maxsize=256)
+def _parse_str(spec: str) -> View:
+    match = _VIEW_RE.fullmatch(spec.strip())
+    if match is None:
+        raise ViewError(f"invalid view {spec!r}; {_ALLOWED_FORMS}")
+    los = match["los"] is not None
+    if match["full"] is not None:
+        return View("full", None, los)
+    return View(match["kind"].upper(), int(match["radius"]), los)
+
+
+def orientation_index(orientation: Pos) -> int:
+    """Index 0..3 (N, S, E, W) of an orientation ``(dx, dy)``; ViewError if it is none of them."""
+    try:
+        return _ORIENTATION_INDEX[orientation]
+    except (KeyError, TypeError):
+        pass
+    try:
+        key = tuple(int(v) for v in orientation)  # lists, numpy arrays
+    except (TypeError, ValueError):
+        key = None
+    if key in _ORIENTATION_INDEX and tuple(orientation) == key:
+        return _ORIENTATION_INDEX[key]
+    raise ViewError(f"invalid orientation {orientation!r}: expected {_ORIENTATION_TEXT}")
+
+
+def _covers(view: View, dx: np.ndarray, dy: np.ndarray, fx: int, fy: int) -> np.ndarray:
+    """Geometric coverage of offsets ``(dx, dy)`` (cells, broadcast) for facing ``(fx, fy)``."""
+    own = (dx == 0) & (dy == 0)
+    if view.kind == "full":
+        return np.ones(np.broadcast(dx, dy).shape, dtype=bool)
+    r = view.radius
+    assert r is not None
+    m = dx * dx + dy * dy <= r * r
+    if view.kind in ("D", "V"):
+        front = dx * fx + dy * fy  # distance in front of the agent along the facing
+        m = m & (front >= 0)
+        if view.kind == "V":
+            side = dx * fy - dy * fx  # signed distance across the facing
+            m = m & (np.abs(side) <= front)
+    return m | own
+
+
+# --------------------------------------------------------------------------- line of sight
+
+
+def _check_shape(shape: Sequence[int]) -> Pos:
+    try:
+        h, w = shape
+        ok = all(isinstance(v, numbers.Integral) and not isinstance(v, bool) for v in (h, w))
+    except (TypeError, ValueError):
+        ok = False
+    if not ok or h < 1 or w < 1:
+        raise ViewError(f"invalid shape {shape!r}: expected (height, width), whole cells >= 1")
+    return int(h), int(w)
+
+
+def _check_terrain(terrain: Sequence[str], shape: Pos | None = None) -> tuple[str, ...]:
+    """Terrain as a tuple of row strings; ViewError naming the bad row, or a size mismatch."""
+    if isinstance(terrain, str):
+        raise ViewError(
+            f"invalid terrain {terrain!r}: expected a sequence of row strings, not one string"
+        )
+    try:
+        rows = list(terrain)
+    except TypeError:
+        raise ViewError(
+            f"invalid terrain {terrain!r}: expected a sequence of row strings"
+        ) from None
+    out = []
+    for y, row in enumerate(rows):
+        if not isinstance(row, str):
+            try:
+                cells = list(row)
+            except TypeError:
+                cells = None
+            if cells is None or not all(isinstance(c, str) and len(c) == 1 for c in cells):
+                raise ViewError(f"terrain row {y} is {row!r}, not a string of cells")
+            row = "".join(cells)
+        out.append(row)
+    if not out or not out[0]:
+        raise ViewError(f"invalid terrain {terrain!r}: expected at least one non-empty row")
+    h, w = (len(out), len(out[0])) if shape is None else shape
+    if len(out) != h:
+        raise ViewError(f"terrain has {len(out)} rows but the shape {shape} has height {h}")
+    for y, row in enumerate(out):
+        if len(row) != w:
+            raise ViewError(f"terrain row {y} {row!r} has {len(row)} cells, expected {w}")
+    return tuple(out)
+
+
+def opaque_cells(terrain: Sequence[str]) -> np.ndarray:
+    """Opacity of each cell as a bool array ``[y, x]``: True for every non-floor cell.
+
+    Floor is ``' '`` and the start digits ``'0'..'9'``; everything else blocks sight.
+    """
+    rows = _check_terrain(terrain)
+    return np.array([[c != " " and c not in "0123456789" for c in row] for row in rows], bool)
+
+
+@functools.lru_cache(maxsize=4096)
+def _segment(dx: int, dy: int) -> tuple[tuple[Pos, ...], tuple[tuple[Pos, Pos], ...]]:
+    """Cells the segment from cell (0, 0) to cell (dx, dy) crosses, and its grazed corner pairs.
+
+    Returns ``(inner, corners)``: ``inner`` the offsets of the cells whose interior the segment
+    passes through, endpoints excluded; ``corners`` the pairs of cells grazed where it passes
+    exactly through a grid corner. Exact integer walk over grid-line crossings.
+    """
+    sx = 1 if dx >= 0 else -1
+    sy = 1 if dy >= 0 else -1
+    ax, ay = abs(dx), abs(dy)
+    inner: list[Pos] = []
+    corners: list[tuple[Pos, Pos]] = []
+    x = y = 0
+    while x < ax or y < ay:
+        # Next crossings: vertical line x + 1/2 at t = (2x+1)/(2ax), horizontal line y + 1/2 at
+        # t = (2y+1)/(2ay). Compare them exactly by cross-multiplying.
+        if y >= ay:
+            x += 1
+        elif x >= ax:
+            y += 1
+        else:
+            tx, ty = (2 * x + 1) * ay, (2 * y + 1) * ax
+            if tx < ty:
+                x += 1
+            elif ty < tx:
+                y += 1
+            else:  # exactly through the corner (x + 1/2, y + 1/2)
+                corners.append(((sx * (x + 1), sy * y), (sx * x, sy * (y + 1))))
+                x += 1
+                y += 1
+        if (x, y) != (ax, ay):
+            inner.append((sx * x, sy * y))
+    return tuple(inner), tuple(corners)
+
+
+def _blocked(opaque: np.ndarray, start: Pos, end: Pos) -> bool:
+    (x0, y0), (x1, y1) = start, end
+    inner, corners = _segment(x1 - x0, y1 - y0)
+    if any(opaque[y0 + cy, x0 + cx] for cx, cy in inner):
+        return True
+    return any(
+        opaque[y0 + ay, x0 + ax] and opaque[y0 + by, x0 + bx] for (ax, ay), (bx, by) in corners
+    )
+
+
+def line_of_sight(terrain: Sequence[str], start: Pos, end: Pos) -> bool:
+    """Whether cell ``end`` is in line of sight of cell ``start`` (``(x, y)`` cells) on terrain.
+
+    The rule (symmetric, exact) is in the module docstring; ignores any view radius or cone.
+    """
+    opaque = opaque_cells(terrain)
+    shape = opaque.shape
+    a = _check_position(start, shape)
+    b = _check_position(end, shape)
+    return not _blocked(opaque, a, b)
+
+
+@functools.lru_cache(maxsize=32)
+def _los_offsets(h: int, w: int) -> tuple[np.ndarray, ...]:
+    """Offset tables of every segment on an h x w board, padded; indexed [dy + h-1, dx + w-1]."""
+    segs = {(dx, dy): _segment(dx, dy) for dy in range(-(h - 1), h) for dx in range(-(w - 1), w)}
+    n_in = max(1, max(len(s[0]) for s in segs.values()))
+    n_co = max(1, max(len(s[1]) for s in segs.values()))
+    inner = np.zeros((2 * h - 1, 2 * w - 1, n_in), np.int64)  # flat deltas dy*w + dx
+    inner_pad = np.ones(inner.shape, bool)
+    ca = np.zeros((2 * h - 1, 2 * w - 1, n_co), np.int64)
+    cb = np.zeros_like(ca)
+    co_pad = np.ones(ca.shape, bool)
+    for (dx, dy), (cells, corners) in segs.items():
+        i, j = dy + h - 1, dx + w - 1
+        for k, (cx, cy) in enumerate(cells):
+            inner[i, j, k] = cy * w + cx
+            inner_pad[i, j, k] = False
+        for k, ((ax, ay), (bx, by)) in enumerate(corners):
+            ca[i, j, k] = ay * w + ax
+            cb[i, j, k] = by * w + bx
+            co_pad[i, j, k] = False
+    return inner, inner_pad, ca, cb, co_pad
+
+
+def _los_clear(opaque: np.ndarray) -> np.ndarray:
+    """``clear[py, px, ty, tx]``: target (tx, ty) in line of sight of (px, py)."""
+    h, w = opaque.shape
+    n = h * w
+    inner, inner_pad, ca, cb, co_pad = _los_offsets(h, w)
+    flat = np.append(opaque.ravel(), False)  # index n: a padding slot that never blocks
+    ty = np.arange(h)[None, :, None]
+    tx = np.arange(w)[None, None, :]
+    px = np.arange(w)[:, None, None]
+    clear = np.empty((h, w, h, w), bool)
+    for py in range(h):
+        i = ty - py + h - 1
+        j = tx - px + w - 1  # -> (w, h, w) offset indices for positions (px, py)
+        base = (py * w + px)[..., None]
+        cells = np.where(inner_pad[i, j], n, base + inner[i, j])
+        blocked = flat[cells].any(-1)
+        a = np.where(co_pad[i, j], n, base + ca[i, j])
+        b = np.where(co_pad[i, j], n, base + cb[i, j])
+        blocked |= (flat[a] & flat[b]).any(-1)
+        clear[py] = ~blocked
+    return clear
+
+
+# --------------------------------------------------------------------------- tables
+
+
+def _check_position(position: Pos, shape: Pos) -> Pos:
+    h, w = shape
+    try:
+        x, y = position
+        ok = all(isinstance(v, numbers.Integral) and not isinstance(v, bool) for v in (x, y))
+    except (TypeError, ValueError):
+        ok = False
+    if not ok:
+        raise ViewError(f"invalid position {position!r}: expected (x, y) in whole cells")
+    if not (0 <= x < w and 0 <= y < h):
+        raise ViewError(
+            f"position {position!r} is outside the board of shape (height={h}, width={w}): "
+            f"expected 0 <= x < {w} and 0 <= y < {h}"
+        )
+    return int(x), int(y)
+
+
+def _normalize(
+    view: ViewLike, shape: Sequence[int], terrain: Sequence[str] | None
+) -> tuple[View, Pos, tuple[str, ...] | None]:
+    v = View.parse(view)
+    hw = _check_shape(shape)
+    rows = None if terrain is None else _check_terrain(terrain, hw)
+    if v.line_of_sight and rows is None:
+        raise ViewError(
+            f"view {str(v)!r} uses line of sight and needs the board's terrain "
+            "(a sequence of row strings)"
+        )
+    return v, hw, (rows if v.line_of_sight else None)
+
+
+class MaskTable:
+    """Every visibility mask of one view on one board, computed once.
+
+    ``masks[y, x, o]`` is the read-only ``(height, width)`` bool mask of an agent at cell
+    ``(x, y)`` facing ``ORIENTATIONS[o]`` (N, S, E, W). ``shape`` is ``(height, width)`` in
+    cells; ``terrain`` (row strings) is required for line-of-sight views and ignored otherwise.
+    """
+
+    __slots__ = ("_lookup", "masks", "shape", "terrain", "view")
+
+    def __init__(
+        self, view: ViewLike, shape: Sequence[int], terrain: Sequence[str] | None = None
+    ) -> None:
+        v, (h, w), rows = _normalize(view, shape, terrain)
+        self.view: View = v
+        self.shape: Pos = (h, w)
+        self.terrain: tuple[str, ...] | None = rows
+        y = np.arange(h)
+        x = np.arange(w)
+        dx = x[None, None, None, :] - x[None, :, None, None]  # [py, px, ty, tx]
+        dy = y[None, None, :, None] - y[:, None, None, None]
+        masks = np.stack([_covers(v, dx, dy, fx, fy) for fx, fy in ORIENTATIONS], axis=2)
+        if rows is not None:
+            masks &= _los_clear(opaque_cells(rows))[:, :, None]
+        masks.flags.writeable = False
+        self.masks: np.ndarray = masks
+        self._lookup: dict[tuple[Pos, Pos], np.ndarray] = {
+            ((px, py), o): masks[py, px, k]
+            for py in range(h)
+            for px in range(w)
+            for k, o in enumerate(ORIENTATIONS)
+        }
+
+    def mask(self, position: Pos, orientation: Pos) -> np.ndarray:
+        """The read-only ``(height, width)`` mask at ``position`` ``(x, y)`` facing
+        ``orientation`` ``(dx, dy)``, in O(1)."""
+        try:
+            return self._lookup[(position, orientation)]
+        except (KeyError, TypeError):
+            pass
+        pos = _check_position(position, self.shape)
+        return self._lookup[(pos, ORIENTATIONS[orientation_index(orientation)])]
+
+    def __repr__(self) -> str:
+        los = "" if self.terrain is None else ", terrain=..."
+        return f"MaskTable(view={str(self.view)!r}, shape={self.shape}{los})"
+
+
+@functools.lru_cache(maxsize=128)
+def _table(view: View, shape: Pos, terrain: tuple[str, ...] | None) -> MaskTable:
+    return MaskTable(view, shape, terrain)
+
+
+@functools.lru_cache(maxsize=512)
+def _table_raw(view: ViewLike, shape: Sequence[int], terrain: Sequence[str] | None) -> MaskTable:
+    return _table(*_normalize(view, shape, terrain))
+
+
+def mask_table(
+    view: ViewLike, shape: Sequence[int], terrain: Sequence[str] | None = None
+) -> MaskTable:
+    """The cached :class:`MaskTable` of ``view`` on a board of ``shape`` ``(height, width)``
+    cells; equal arguments give the same table object. Pass terrain as a tuple for speed."""
+    try:
+        return _table_raw(view, shape, terrain)
+    except TypeError:  # unhashable arguments (a list shape or terrain): normalise first
+        return _table(*_normalize(view, shape, terrain))
+
+
+def visible_mask(
+    view: ViewLike,
+    position: Pos,
+    orientation: Pos,
+    shape: Sequence[int],
+    terrain: Sequence[str] | None = None,
+) -> np.ndarray:
+    """Read-only bool mask ``[y, x]`` of the cells visible to an agent at ``position`` ``(x, y)``
+    cells facing ``orientation`` ``(dx, dy)`` on a board of ``shape`` ``(height, width)`` cells.
+
+    ``view`` is a string (``"D4"``) or a View; ``terrain`` (row strings) is required for
+    line-of-sight views. A cached table lookup, not a computation; do not write to the result.
+    """
+    return mask_table(view, shape, terrain).mask(position, orientation)
+
+
+# -- Phi: what an agent observes ----------------------------------------------------------------
+class SeenObject(NamedTuple):
+    """An object as an observer sees it: no identity, only what is visible about it.
+
+    ``holder`` is the index of the agent holding it (held objects are always seen), else None.
+    Soups carry sorted ``ingredients``, ``cooking_tick`` (-1 idle) and ``cook_time`` in ticks.
+    """
+
+    kind: str
+    position: Pos
+    ingredients: tuple[str, ...] = ()
+    cooking_tick: int = -1
+    cook_time: int = -1
+    holder: int | None = None
+
+
+class SeenPlayer(NamedTuple):
+    """An agent as every observer sees it: cell, facing and what it holds."""
+
+    position: Pos
+    orientation: Pos
+    held: SeenObject | None = None
+
+
+class Observation(NamedTuple):
+    """The symbolic observation of one agent at one tick (Phi of RULES §3).
+
+    ``players`` lists every agent (always observed); ``objects`` holds the loose objects (on
+    counters, soups in pots) whose cell is visible in ``mask`` ((height, width) bool, [y, x]).
+    ``observer`` is the observing agent's index, or None for a full-view observer.
+    """
+
+    timestep: int
+    observer: int | None
+    view: View
+    players: tuple[SeenPlayer, ...]
+    objects: tuple[SeenObject, ...]
+    mask: np.ndarray
+    layout_name: str
+    shape: Pos
+
+
+def _seen(obj: Obj, pos: Pos, holder: int | None) -> SeenObject:
+    return SeenObject(obj.kind, pos, obj.ingredients, obj.cooking_tick, obj.cook_time, holder)
+
+
+@functools.lru_cache(maxsize=64)
+def _full_mask(shape: Pos) -> np.ndarray:
+    mask = np.ones(shape, dtype=bool)
+    mask.flags.writeable = False
+    return mask
+
+
+def observer_mask(layout: Layout, view: ViewLike, position: Pos, orientation: Pos) -> np.ndarray:
+    """The visible mask of an agent at ``position`` facing ``orientation`` in a layout."""
+    v = View.parse(view)
+    if v.kind == "full" and not v.line_of_sight:
+        return _full_mask(layout.shape)
+    terrain = layout.terrain if v.line_of_sight else None
+    return mask_table(v, layout.shape, terrain).mask(position, orientation)
+
+
+def filter_objects(objects: Sequence[SeenObject], mask: np.ndarray) -> tuple[SeenObject, ...]:
+    """The objects whose cell is visible in ``mask`` (Phi applied to any object list)."""
+    rows = mask.tolist()
+    return tuple(o for o in objects if rows[o.position[1]][o.position[0]])
+
+
+def make_observation(
+    layout: Layout,
+    timestep: int,
+    observer: int | None,
+    view: ViewLike,
+    players: Sequence[SeenPlayer],
+    objects: Sequence[SeenObject],
+    mask: np.ndarray,
+) -> Observation:
+    """An observation from any list of loose objects (e.g. a belief rendered as a world),
+    keeping only the objects visible in ``mask``."""
+    return Observation(
+        timestep,
+        observer,
+        View.parse(view),
+        tuple(players),
+        filter_objects(objects, mask),
+        mask,
+        layout.name,
+        layout.shape,
+    )
+
+
+def observe(layout: Layout, state: GameState, observer: int | None, view: ViewLike) -> Observation:
+    """Phi: what agent ``observer`` sees of the world through ``view``.
+
+    Every agent's cell, facing and held object are always observed, and so is the terrain;
+    loose objects (and pot contents) only where the mask is True. ``observer`` may be None
+    only for the ``full`` view (a tracker of the truth).
+    """
+    v = View.parse(view)
+    if observer is None:
+        if v.kind != "full" or v.line_of_sight:
+            raise ObservationError(f"view {str(v)!r} needs an observer agent index")
+        mask = _full_mask(layout.shape)
+    else:
+        if not 0 <= observer < len(state.players):
+            raise ObservationError(
+                f"observer {observer!r} is not an agent index 0..{len(state.players) - 1}"
+            )
+        p = state.players[observer]
+        mask = observer_mask(layout, v, p.position, p.orientation)
+    players = tuple(
+        SeenPlayer(
+            p.position, p.orientation, None if p.held is None else _seen(p.held, p.position, i)
+        )
+        for i, p in enumerate(state.players)
+    )
+    rows = mask.tolist()
+    objects = tuple(
+        _seen(obj, pos, None) for pos, obj in state.objects.items() if rows[pos[1]][pos[0]]
+    )
+    return Observation(
+        state.timestep, observer, v, players, objects, mask, layout.name, layout.shape
+    )
