@@ -1,0 +1,40 @@
+"""Situation-awareness (SAGAT) questions: the bank, LP answers from a belief, scoring, timing.
+
+    from overcooked_po.sa import answer, score_response
+    a = answer(("agent_location", "teammate"), belief)   # a Belief, asked of A1 (the human)
+    score_response(a, "Top Left")                         # a person's option against it
+"""
+
+from .answers import (
+    DEFAULT_RESPONDENT,
+    ActivityFact,
+    Answer,
+    AvailabilityFact,
+    LocationFact,
+    PotFact,
+    SoupsFact,
+    answer,
+    answer_all,
+)
+from .questions import (
+    ALL_QUERIES,
+    NO_IDEA,
+    NONE_AVAILABLE,
+    QUESTION_IDS,
+    QUESTIONS,
+    Query,
+    Question,
+    as_query,
+    get_question,
+)
+from .regions import H_BANDS, V_BANDS, Region, region_of, region_table
+from .schedule import Schedule
+from .scoring import score, score_response
+
+__all__ = [
+    "ALL_QUERIES", "ActivityFact", "Answer", "AvailabilityFact", "DEFAULT_RESPONDENT",
+    "H_BANDS", "LocationFact", "NONE_AVAILABLE", "NO_IDEA", "PotFact", "QUESTIONS",
+    "QUESTION_IDS", "Query", "Question", "Region", "Schedule", "SoupsFact", "V_BANDS", "answer",
+    "answer_all", "as_query", "get_question", "region_of", "region_table", "score",
+    "score_response",
+]

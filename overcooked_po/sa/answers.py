@@ -1,0 +1,369 @@
+"""How a belief answers the SA questions: the logical-predicates (LP) rules of RULES.md section 5.
+
+:func:`answer` gives an :class:`Answer`: the option the belief picks and the fine-grained fact
+behind it, which :mod:`overcooked_po.sa.scoring` scores other answers against.
+
+Conventions (with the fixes RULES marks):
+
+* The respondent is an agent index (the study's human is A1, the default). "YOU" is the
+  respondent and "TEAMMATE" the other agent of a two-agent belief; the nearest ingredient is
+  measured from the respondent, never from A0.
+* An available ingredient is a loose one (:meth:`Belief.loose`): believed to exist, held by
+  nobody, not in a pot. Consumed ingredients never count. "Nearest" is the straight-line
+  (Euclidean) distance between cells, ties going to the lowest ``(y, x)``. In kitchens with
+  dispensers (not the study's), a dispenser of the kind is an available source too.
+* The leftmost pot has the smallest x and the rightmost the largest (ties: the smaller y); a
+  kitchen with one pot answers both about it.
+* Activity: holding a soup -> bringing soup to station; a dish -> getting dish for soup; an
+  ingredient -> getting ingredient for pot; empty hands -> getting dish if a soup in a pot is
+  cooking or ready and no agent holds a dish, else getting ingredient if an available
+  ingredient remains, else idling.
+* Soups remaining = plated undelivered soups (held or on a counter) + min(ingredients // 3,
+  dishes), where ingredients counts those not yet in a pot (loose or held) plus those in
+  the pots (a soup in a pot counts through its ingredients), and dishes are the empty dishes
+  believed to exist, loose or held. Dispensers make the ingredients or dishes unlimited. This
+  agrees with :func:`overcooked_po.core.deliverable_soups` on the true state.
+* Location options: an ingredient's column picks "Left half" (left and center-left columns),
+  "Center-ish" (the center column) or "Right half"; an agent on the center row or the center
+  column is "Center or In-Between", otherwise the corner of its row band and side. Each is an
+  option that scores best against the fact itself.
+"""
+
+from __future__ import annotations
+
+import math
+import weakref
+from dataclasses import dataclass
+from typing import NamedTuple
+
+from ..belief.belief import Belief, BelievedObject
+from ..core.errors import QuestionError
+from ..core.layout import Layout
+from ..core.state import INGREDIENTS, Pos
+from .questions import (
+    ACTIVITIES,
+    ALL_QUERIES,
+    POT_FULLNESS_OPTIONS,
+    POT_STATUS_OPTIONS,
+    SOUPS_REMAINING_OPTIONS,
+    Query,
+    QueryLike,
+    as_query,
+)
+from .regions import Region, region_table
+
+GETTING_INGREDIENT, GETTING_DISH, BRINGING_SOUP, IDLING = ACTIVITIES
+DEFINITE_YES, DEFINITE_NO = "Definite YES", "Definite NO"
+#: The study's human is agent 1 (A1).
+DEFAULT_RESPONDENT = 1
+
+
+class LocationFact(NamedTuple):
+    """Where something is: its cell and region, both None when there is no such ingredient."""
+
+    cell: Pos | None
+    region: Region | None
+
+
+class AvailabilityFact(NamedTuple):
+    """Whether an ingredient is available, and how many loose ones the belief holds."""
+
+    available: bool
+    count: int
+
+
+class PotFact(NamedTuple):
+    """A pot's cell, its soup's ingredients and cook state (None for an empty pot)."""
+
+    pot: Pos
+    ingredients: tuple[str, ...]
+    cook_state: str | None
+
+
+class ActivityFact(NamedTuple):
+    """An agent's activity and the kind of object it holds (None for empty hands)."""
+
+    activity: str
+    held: str | None
+
+
+class SoupsFact(NamedTuple):
+    """Soups remaining (``inf`` with dispensers) = ``plated`` + min(``cookable``, ``dishes``)."""
+
+    count: float
+    plated: int
+    cookable: float
+    dishes: float
+
+
+Fact = LocationFact | AvailabilityFact | PotFact | ActivityFact | SoupsFact
+
+_OPTIONS = {(q.question_id, q.variant): frozenset(q.options) for q in ALL_QUERIES}
+
+
+@dataclass(frozen=True, slots=True)
+class Answer:
+    """A belief's answer to one query: the option it picks and the fact behind it."""
+
+    question_id: str
+    variant: str | None
+    option: str
+    fact: Fact
+
+    def __post_init__(self) -> None:
+        options = _OPTIONS.get((self.question_id, self.variant))
+        if options is None or self.option not in options:
+            self.query.check_option(self.option)
+
+    @property
+    def query(self) -> Query:
+        """The query this answers."""
+        return Query(self.question_id, self.variant)
+
+
+# -- binning facts into options ------------------------------------------------------------
+
+
+def pot_fullness_option(fact: PotFact) -> str:
+    """The ``pot_fullness`` option of a pot: a cooking or ready soup is full."""
+    empty, partial, full = POT_FULLNESS_OPTIONS[:3]
+    if fact.cook_state in ("cooking", "ready") or len(fact.ingredients) >= 3:
+        return full
+    return partial if fact.ingredients else empty
+
+
+def pot_status_option(fact: PotFact) -> str:
+    """The ``pot_status`` option of a pot; an idle soup with ingredients is "1-2 ingredients"
+    (only the study's auto-cook rule guarantees it holds fewer than 3)."""
+    finished, cooking, partial, empty = POT_STATUS_OPTIONS[:4]
+    if fact.cook_state == "ready":
+        return finished
+    if fact.cook_state == "cooking":
+        return cooking
+    return partial if fact.ingredients else empty
+
+
+def soups_option(count: float) -> str:
+    """The ``soups_remaining`` bin of a number of soups."""
+    none, few, some, many = SOUPS_REMAINING_OPTIONS[:4]
+    if count <= 0:
+        return none
+    return few if count <= 2 else some if count <= 4 else many
+
+
+def ingredient_location_option(region: Region) -> str:
+    """The ``ingredient_location`` option of a region (by its column band)."""
+    if region.h in ("left", "center-left"):
+        return "Left half"
+    return "Center-ish" if region.h == "center" else "Right half"
+
+
+def agent_location_option(region: Region) -> str:
+    """The ``agent_location`` option of a region: a corner, or the center for the center row
+    or column."""
+    if region.h == "center" or region.v == "center":
+        return "Center or In-Between"
+    side = "Left" if region.h in ("left", "center-left") else "Right"
+    return f"{region.v.title()} {side}"
+
+
+# -- per-layout tables and one pass over the belief ----------------------------------------
+
+
+class _Tables(NamedTuple):
+    regions: tuple[tuple[Region, ...], ...]
+    pots: frozenset[Pos]
+    leftmost: Pos
+    rightmost: Pos
+    sources: dict[str, tuple[Pos, ...]]
+    unlimited_ingredients: bool
+    unlimited_dishes: bool
+    per_soup: int
+
+
+_TABLES: weakref.WeakKeyDictionary[Layout, _Tables] = weakref.WeakKeyDictionary()
+
+
+def _tables(layout: Layout) -> _Tables:
+    t = _TABLES.get(layout)
+    if t is None:
+        pots = layout.pot_positions
+        sources = {
+            k: tuple(p for p, kind in layout.dispensers.items() if kind == k) for k in INGREDIENTS
+        }
+        t = _Tables(
+            region_table(layout.height, layout.width),
+            frozenset(pots),
+            min(pots, key=lambda p: (p[0], p[1])),
+            min(pots, key=lambda p: (-p[0], p[1])),
+            sources,
+            any(sources.values()),
+            "dish" in layout.dispensers.values(),
+            layout.max_ingredients,
+        )
+        _TABLES[layout] = t
+    return t
+
+
+class _Summary:
+    """What the questions need from a belief, gathered in one pass over its objects."""
+
+    __slots__ = (
+        "belief", "tables", "respondent", "loose", "held", "pot_soups", "plated",
+        "dishes", "ingredients", "soup_on", "dish_held",
+    )
+
+    def __init__(self, belief: Belief, respondent: int) -> None:
+        agents = belief.agents
+        if isinstance(respondent, bool) or not isinstance(respondent, int) or not (
+            0 <= respondent < len(agents)
+        ):
+            raise QuestionError(
+                f"respondent {respondent!r} is not an agent of this belief; "
+                f"valid: {list(range(len(agents)))}"
+            )
+        t = _tables(belief.layout)
+        pots = t.pots
+        loose: dict[str, list[Pos]] = {k: [] for k in INGREDIENTS}
+        pot_soups: dict[Pos, BelievedObject] = {}
+        plated = dishes = ingredients = 0
+        soup_on = False
+        for o in belief.objects.values():
+            if not o.exists:
+                continue
+            kind = o.kind
+            in_pot = o.holder is None and o.position in pots
+            if kind == "soup":
+                if in_pot:
+                    if o.position not in pot_soups:
+                        pot_soups[o.position] = o
+                        ingredients += len(o.ingredients)
+                        soup_on = soup_on or o.cook_state != "idle"
+                else:
+                    plated += 1
+            elif kind == "dish":
+                dishes += 1
+            elif kind in loose and not in_pot:
+                ingredients += 1
+                if o.holder is None:
+                    loose[kind].append(o.position)
+        held = []
+        for a in agents:
+            obj = None if a.held is None else belief.objects.get(a.held)
+            held.append(obj.kind if obj is not None and obj.exists else None)
+        self.belief, self.tables, self.respondent = belief, t, respondent
+        self.loose, self.held, self.pot_soups = loose, held, pot_soups
+        self.plated, self.dishes, self.ingredients = plated, dishes, ingredients
+        self.soup_on, self.dish_held = soup_on, "dish" in held
+
+    def subject(self, variant: str) -> int:
+        """The agent a YOU / TEAMMATE question is about."""
+        if variant == "you":
+            return self.respondent
+        n = len(self.belief.agents)
+        if n != 2:
+            raise QuestionError(
+                f"'teammate' needs a belief with 2 agents, this one has {n}; ask about 'you'"
+            )
+        return 1 - self.respondent
+
+
+# -- the rules, one per question -----------------------------------------------------------
+
+
+def _ingredient_location(s: _Summary, kind: str) -> tuple[str, Fact]:
+    px, py = s.belief.agents[s.respondent].position
+    cells = s.loose[kind] + list(s.tables.sources[kind])
+    if not cells:
+        return "None available", LocationFact(None, None)
+    x, y = min(cells, key=lambda c: ((c[0] - px) ** 2 + (c[1] - py) ** 2, c[1], c[0]))
+    region = s.tables.regions[y][x]
+    return ingredient_location_option(region), LocationFact((x, y), region)
+
+
+def _ingredient_available(s: _Summary, kind: str) -> tuple[str, Fact]:
+    count = len(s.loose[kind])
+    available = count > 0 or bool(s.tables.sources[kind])
+    return (DEFINITE_YES if available else DEFINITE_NO), AvailabilityFact(available, count)
+
+
+def _agent_location(s: _Summary, variant: str) -> tuple[str, Fact]:
+    x, y = s.belief.agents[s.subject(variant)].position
+    region = s.tables.regions[y][x]
+    return agent_location_option(region), LocationFact((x, y), region)
+
+
+def _pot(s: _Summary, variant: str) -> PotFact:
+    pot = s.tables.leftmost if variant == "leftmost" else s.tables.rightmost
+    soup = s.pot_soups.get(pot)
+    if soup is None:
+        return PotFact(pot, (), None)
+    return PotFact(pot, soup.ingredients, soup.cook_state)
+
+
+def _pot_fullness(s: _Summary, variant: str) -> tuple[str, Fact]:
+    fact = _pot(s, variant)
+    return pot_fullness_option(fact), fact
+
+
+def _pot_status(s: _Summary, variant: str) -> tuple[str, Fact]:
+    fact = _pot(s, variant)
+    return pot_status_option(fact), fact
+
+
+def _agent_activity(s: _Summary, variant: str) -> tuple[str, Fact]:
+    held = s.held[s.subject(variant)]
+    if held == "soup":
+        activity = BRINGING_SOUP
+    elif held == "dish":
+        activity = GETTING_DISH
+    elif held is not None:
+        activity = GETTING_INGREDIENT
+    elif s.soup_on and not s.dish_held:
+        activity = GETTING_DISH
+    elif s.tables.unlimited_ingredients or s.loose["onion"] or s.loose["tomato"]:
+        activity = GETTING_INGREDIENT
+    else:
+        activity = IDLING
+    return activity, ActivityFact(activity, held)
+
+
+def _soups_remaining(s: _Summary, variant: str | None) -> tuple[str, Fact]:
+    t = s.tables
+    cookable = math.inf if t.unlimited_ingredients else s.ingredients // t.per_soup
+    dishes = math.inf if t.unlimited_dishes else s.dishes
+    count = s.plated + min(cookable, dishes)
+    return soups_option(count), SoupsFact(count, s.plated, cookable, dishes)
+
+
+_RULES = {
+    "ingredient_location": _ingredient_location,
+    "ingredient_available": _ingredient_available,
+    "agent_location": _agent_location,
+    "pot_fullness": _pot_fullness,
+    "pot_status": _pot_status,
+    "agent_activity": _agent_activity,
+    "soups_remaining": _soups_remaining,
+}
+
+
+def answer(question: QueryLike, belief: Belief, respondent: int = DEFAULT_RESPONDENT) -> Answer:
+    """The LP answer of ``belief`` to one question, asked of agent ``respondent``.
+
+    ``question`` is a :class:`Query`, an ``(id, variant)`` pair, or the id of a question with a
+    single variant. Raises :class:`QuestionError` for an unknown question, variant or respondent.
+    """
+    q = as_query(question)
+    option, fact = _RULES[q.question_id](_Summary(belief, respondent), q.variant)
+    return Answer(q.question_id, q.variant, option, fact)
+
+
+def answer_all(belief: Belief, respondent: int = DEFAULT_RESPONDENT) -> dict[Query, Answer]:
+    """The LP answers of ``belief`` to the whole bank (every question in every variant), in
+    bank order. One pass over the belief's objects serves all of them."""
+    s = _Summary(belief, respondent)
+    out = {}
+    for q in ALL_QUERIES:
+        option, fact = _RULES[q.question_id](s, q.variant)
+        out[q] = Answer(q.question_id, q.variant, option, fact)
+    return out
