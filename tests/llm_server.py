@@ -1,0 +1,170 @@
+"""A small OpenAI-compatible chat server for the tests, on 127.0.0.1 in a background thread.
+
+It answers ``POST /v1/chat/completions`` from the prompt's content: it reads the options the
+prompt lists (the lines after ``Options:``) and replies with the one ``choose(prompt,
+options)`` picks, as "The answer is: <option>." ``GET /v1/models`` lists :data:`MODELS`.
+The requested model name selects a scripted behaviour:
+
+* ``test-model``: answers at once;
+* ``rate-limited``: a 429 (with ``retry-after-ms: 10``) the first time it sees a prompt,
+  then answers;
+* ``slow``: waits ``slow_s`` seconds before answering;
+* ``no-option`` / ``two-options``: a reply naming no option / the first two options;
+* ``broken``: HTTP 200 with a body that is not JSON;
+* ``server-error``: HTTP 500 every time.
+
+Any other model name gets a 404 like OpenAI's. ``chat_requests`` counts the chat requests
+received and ``max_in_flight`` the most served at once.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import threading
+import time
+from collections.abc import Callable
+from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
+
+MODELS = ("test-model", "rate-limited", "slow", "no-option", "two-options", "broken",
+          "server-error")
+
+
+def prompt_options(prompt: str) -> list[str]:
+    """The options a prompt lists: the ``- `` lines after its ``Options:`` line."""
+    lines = prompt.splitlines()
+    start = lines.index("Options:") + 1
+    options = []
+    for line in lines[start:]:
+        if not line.startswith("- "):
+            break
+        options.append(line[2:])
+    return options
+
+
+def first_option(prompt: str, options: list[str]) -> str:
+    """The default choice: the first option."""
+    return options[0]
+
+
+class FakeLLMServer:
+    """The server; use as a context manager. ``base_url`` is what the client needs."""
+
+    def __init__(self, choose: Callable[[str, list[str]], str] = first_option) -> None:
+        self.choose = choose
+        self.slow_s = 2.0
+        self.chat_requests = 0
+        self.max_in_flight = 0
+        self._in_flight = 0
+        self._seen: set[str] = set()
+        self._lock = threading.Lock()
+        self._httpd = ThreadingHTTPServer(("127.0.0.1", 0), _handler(self))
+        self._httpd.daemon_threads = True
+        self._thread = threading.Thread(
+            target=self._httpd.serve_forever, kwargs={"poll_interval": 0.02}, daemon=True
+        )
+
+    @property
+    def base_url(self) -> str:
+        return f"http://127.0.0.1:{self._httpd.server_address[1]}/v1"
+
+    def __enter__(self) -> FakeLLMServer:
+        self._thread.start()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self._httpd.shutdown()
+        self._httpd.server_close()
+
+    def first_sight(self, prompt: str) -> bool:
+        """True the first time this prompt arrives."""
+        key = hashlib.sha256(prompt.encode()).hexdigest()
+        with self._lock:
+            new = key not in self._seen
+            self._seen.add(key)
+        return new
+
+    def enter(self) -> None:
+        with self._lock:
+            self.chat_requests += 1
+            self._in_flight += 1
+            self.max_in_flight = max(self.max_in_flight, self._in_flight)
+
+    def leave(self) -> None:
+        with self._lock:
+            self._in_flight -= 1
+
+
+def _handler(server: FakeLLMServer) -> type[BaseHTTPRequestHandler]:
+    class Handler(BaseHTTPRequestHandler):
+        def log_message(self, *args: object) -> None:
+            pass
+
+        def _send(self, status: int, body: object, headers: dict[str, str] | None = None) -> None:
+            data = body if isinstance(body, bytes) else json.dumps(body).encode()
+            self.send_response(status)
+            self.send_header("Content-Type", "application/json")
+            self.send_header("Content-Length", str(len(data)))
+            for k, v in (headers or {}).items():
+                self.send_header(k, v)
+            self.end_headers()
+            self.wfile.write(data)
+
+        def _error(self, status: int, message: str, headers: dict[str, str] | None = None) -> None:
+            self._send(status, {"error": {"message": message, "type": "test", "code": status}},
+                       headers)
+
+        def do_GET(self) -> None:
+            if self.path.rstrip("/") == "/v1/models":
+                self._send(200, {"object": "list", "data": [
+                    {"id": m, "object": "model", "created": 0, "owned_by": "test"}
+                    for m in MODELS
+                ]})
+            else:
+                self._error(404, f"no route {self.path}")
+
+        def do_POST(self) -> None:
+            body = json.loads(self.rfile.read(int(self.headers["Content-Length"])))
+            if self.path != "/v1/chat/completions":
+                self._error(404, f"no route {self.path}")
+                return
+            server.enter()
+            try:
+                self._chat(body)
+            finally:
+                server.leave()
+
+        def _chat(self, body: dict) -> None:
+            model = body["model"]
+            prompt = body["messages"][-1]["content"]
+            if model not in MODELS:
+                self._error(404, f"The model `{model}` does not exist")
+                return
+            if model == "server-error":
+                self._error(500, "internal error")
+                return
+            if model == "rate-limited" and server.first_sight(prompt):
+                self._error(429, "rate limit reached", {"retry-after-ms": "10"})
+                return
+            if model == "broken":
+                self._send(200, b"{not json")
+                return
+            if model == "slow":
+                time.sleep(server.slow_s)
+            options = prompt_options(prompt)
+            if model == "no-option":
+                text = "I cannot tell from this."
+            elif model == "two-options":
+                text = f"Either {options[0]} or {options[1]}."
+            else:
+                text = f"The answer is: {server.choose(prompt, options)}."
+            self._send(200, {
+                "id": "chatcmpl-test", "object": "chat.completion", "created": 0, "model": model,
+                "choices": [{"index": 0, "finish_reason": "stop",
+                             "message": {"role": "assistant", "content": text}}],
+                "usage": {"prompt_tokens": len(prompt) // 4,
+                          "completion_tokens": len(text) // 4 + 1,
+                          "total_tokens": len(prompt) // 4 + len(text) // 4 + 1},
+            })
+
+    return Handler
