@@ -1,0 +1,366 @@
+"""Pictures of beliefs: scene graphs laid out on the kitchen, and ghost objects over the world.
+
+* :func:`draw_belief_panels` (matplotlib, the ``plots`` extra): four panels for one tick, the
+  world and the ``true``, ``robot`` and ``pred`` beliefs, each belief drawn as its scene graph
+  (``Belief.scene_graph()``) with its nodes at their cells; false beliefs in red.
+* :func:`draw_belief_overlay` (numpy only): the world with see-through objects where a belief
+  places them.
+* :func:`false_beliefs`: which believed objects disagree with the truth.
+
+A believed object is a false belief when it has no true counterpart (consumed, delivered or
+never there), lies or is held somewhere other than its counterpart, or is a soup whose
+ingredients or cook state differ. Counterparts come from
+:func:`overcooked_po.belief.metrics.correspondence`, the matching the belief metrics use.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any, NamedTuple
+
+import numpy as np
+
+from overcooked_po.belief.belief import Belief
+from overcooked_po.belief.metrics import correspondence
+from overcooked_po.core.errors import OvercookedPOError
+from overcooked_po.core.layout import Layout
+from overcooked_po.core.state import GameState, Pos
+
+from .kitchen import blend, draw_world, painter_for, shade_views, view_masks
+
+__all__ = ["PANELS", "FalseBeliefs", "draw_belief_overlay", "draw_belief_panels", "false_beliefs"]
+
+#: The panels of :func:`draw_belief_panels`, left to right.
+PANELS = ("world", "true", "robot", "pred")
+
+GHOST_OPACITY = 0.55
+INSTALL_HINT = 'pip install "overcooked_po[plots]"'
+
+# Where a node sits inside its cell, as an offset from the cell centre in cells.
+_FIXTURE_OFFSET = (-0.28, 0.28)
+_HELD_OFFSET = (0.28, -0.28)
+_DUPLICATE_STEP = 0.16
+
+
+class FalseBeliefs(NamedTuple):
+    """How a belief disagrees with the truth.
+
+    ``wrong`` maps the belief id of every false believed object to the cell of its true
+    counterpart (where the real one is; None when it has none). ``missing`` lists
+    ``(kind, cell)`` of true objects the belief does not know about.
+    """
+
+    wrong: dict[int, Pos | None]
+    missing: tuple[tuple[str, Pos], ...]
+
+
+def false_beliefs(belief: Belief, truth: Belief | GameState) -> FalseBeliefs:
+    """The false beliefs of ``belief`` against ``truth`` (the ``true`` Belief or the state)."""
+    pairs, extra, missing = correspondence(belief, truth)
+    wrong: dict[int, Pos | None] = {b.ref: None for b in extra}
+    for b, t in pairs:
+        if b.place != t.place or (
+            b.kind == "soup" and (b.ingredients, b.cook_state) != (t.ingredients, t.cook_state)
+        ):
+            wrong[b.ref] = t.position
+    return FalseBeliefs(wrong, tuple((t.kind, t.position) for t in missing))
+
+
+# -- numpy overlay --------------------------------------------------------------------------
+def draw_belief_overlay(
+    layout: Layout,
+    state: GameState,
+    belief: Belief,
+    masks: Any = None,
+    views: Any = None,
+    tile: int = 32,
+    colors: Mapping[str, Sequence[int]] | None = None,
+    truth: Belief | GameState | None = None,
+) -> np.ndarray:
+    """The world (as :func:`~overcooked_po.render.draw_world` draws it) with a see-through
+    copy of every object where ``belief`` places it: loose ones on their cell, soups in pots
+    over the pot, held ones at the holder's top-right corner. False beliefs against ``truth``
+    (default: ``state``) get a red ring. Returns ``(height * tile, width * tile, 3)`` uint8;
+    numpy only."""
+    painter = painter_for(tile, colors)
+    frame = draw_world(layout, state, masks, views, tile, colors)
+    wrong = false_beliefs(belief, state if truth is None else truth).wrong
+    pots = layout._pot_set
+    for o in belief.existing():
+        if o.holder is not None:
+            where = belief.agents[o.holder].position
+            at, scale = (0.5 + _HELD_OFFSET[0], 0.5 + _HELD_OFFSET[1]), 0.45
+        else:
+            where = o.position
+            at, scale = (0.5, 0.5), (0.6 if o.position in pots else 0.8)
+        sprite = painter.ghost_sprite(
+            o.kind, o.ingredients, at, scale, GHOST_OPACITY, o.id in wrong
+        )
+        blend(frame, where, sprite, layout.shape, f"believed {o.kind} {o.id}")
+    return frame
+
+
+# -- matplotlib panels ----------------------------------------------------------------------
+def _beliefs(chain_or_beliefs: Any) -> tuple[Belief, Belief, Belief]:
+    if isinstance(chain_or_beliefs, Mapping):
+        found = [chain_or_beliefs.get(k) for k in PANELS[1:]]
+    elif isinstance(chain_or_beliefs, Sequence):
+        found = list(chain_or_beliefs) if len(chain_or_beliefs) == 3 else [None]
+    else:
+        found = [getattr(chain_or_beliefs, k, None) for k in PANELS[1:]]
+    if not all(isinstance(b, Belief) for b in found):
+        raise OvercookedPOError(
+            f"{chain_or_beliefs!r} does not give three beliefs: pass a BeliefChain after "
+            "reset(), a mapping with 'true', 'robot' and 'pred', or a (true, robot, pred) tuple"
+        )
+    return found[0], found[1], found[2]
+
+
+def _import_matplotlib():
+    try:
+        from matplotlib.backends.backend_agg import FigureCanvasAgg
+        from matplotlib.figure import Figure
+        from matplotlib.lines import Line2D
+    except ImportError as e:
+        raise ModuleNotFoundError(
+            f"belief panels need matplotlib, which is not installed; install it with {INSTALL_HINT}"
+        ) from e
+    return Figure, FigureCanvasAgg, Line2D
+
+
+def _node_positions(graph: Any, tile: int) -> dict[Any, tuple[float, float]]:
+    """Pixel coordinates of every node: fixtures in the lower-left of their cell, agents in
+    the centre, held objects at the holder's upper right, several objects in one place spread
+    out to the right."""
+    agents = {d["index"]: d["position"] for _, d in graph.nodes(data=True) if d["type"] == "agent"}
+    taken: dict[tuple, int] = {}
+    out = {}
+    for node, d in sorted(graph.nodes(data=True), key=lambda nd: str(nd[0])):
+        kind = d["type"]
+        x, y = d["position"]
+        dx = dy = 0.0
+        if kind in ("pot", "station", "counter"):
+            dx, dy = _FIXTURE_OFFSET
+        elif kind == "object":
+            place: tuple = ("at", x, y)
+            if d.get("holder") is not None:
+                x, y = agents.get(d["holder"], (x, y))
+                dx, dy = _HELD_OFFSET
+                place = ("held", d["holder"])
+            k = taken.get(place, 0)
+            taken[place] = k + 1
+            dx += k * _DUPLICATE_STEP
+        out[node] = ((x + 0.5 + dx) * tile - 0.5, (y + 0.5 + dy) * tile - 0.5)
+    return out
+
+
+def _hex(rgb: Sequence[int]) -> str:
+    r, g, b = (int(v) for v in rgb)
+    return f"#{r:02x}{g:02x}{b:02x}"
+
+
+def _label(d: Mapping[str, Any]) -> str:
+    if d["type"] == "agent":
+        return f"A{d['index']}"
+    if d["type"] != "object" or d["kind"] != "soup":
+        return ""
+    mark = {"idle": "", "cooking": "~", "ready": "*"}.get(d.get("cook_state"), "")
+    return "".join(i[0] for i in d.get("ingredients", ())) + mark
+
+
+def _draw_graph(ax, painter, graph: Any, wrong: FalseBeliefs, tile: int, line2d) -> None:
+    """One belief's scene graph on the axes (pixel coordinates of the kitchen image)."""
+    pal = painter.pal
+    red = _hex(pal["false_belief"])
+    pos = _node_positions(graph, tile)
+    false_nodes = {
+        n for n, d in graph.nodes(data=True) if d["type"] == "object" and d["id"] in wrong.wrong
+    }
+    lw = max(0.6, tile / 40)
+    for u, v, d in graph.edges(data=True):
+        usable = d.get("relation") == "can_be_used_with"
+        false = u in false_nodes or v in false_nodes
+        color = red if false else ("#9a9a9a" if usable else "#262626")
+        (x0, y0), (x1, y1) = pos[u], pos[v]
+        ax.annotate(
+            "",
+            xy=(x1, y1),
+            xytext=(x0, y0),
+            arrowprops={
+                "arrowstyle": "-|>",
+                "color": color,
+                "lw": lw * (0.8 if usable else 1.6),
+                "alpha": 0.55 if usable and not false else 0.95,
+                "connectionstyle": "arc3,rad=0.18" if usable else "arc3,rad=0",
+                "shrinkA": tile * 0.12,
+                "shrinkB": tile * 0.12,
+                "mutation_scale": tile * 0.25,
+            },
+            zorder=2,
+        )
+    # where the real object is, for each false belief that has a counterpart
+    for n in false_nodes:
+        true_cell = wrong.wrong[graph.nodes[n]["id"]]
+        if true_cell is not None:
+            tx, ty = ((c + 0.5) * tile - 0.5 for c in true_cell)
+            ax.add_line(
+                line2d(
+                    [pos[n][0], tx],
+                    [pos[n][1], ty],
+                    color=red,
+                    lw=lw * 1.2,
+                    ls=(0, (3, 2)),
+                    zorder=2.5,
+                )
+            )
+    for _, cell in wrong.missing:
+        x, y = ((c + 0.5) * tile - 0.5 for c in cell)
+        ax.plot([x], [y], marker="X", ms=tile * 0.3, mfc="none", mec=red, mew=lw * 1.5, zorder=3)
+    fixture_colors = {"pot": "pot", "station": "serving_stripe", "counter": "counter_edge"}
+    markers: dict[str, list[tuple]] = {"s": [], "o": []}
+    order = {"agent": 1, "object": 2}
+    for n, d in sorted(graph.nodes(data=True), key=lambda nd: order.get(nd[1]["type"], 0)):
+        kind = d["type"]
+        if kind == "agent":
+            face, size, marker = painter.color_of(d["index"]), 0.42, "o"
+        elif kind == "object":
+            face, size, marker = pal[d["kind"]], 0.3, "o"
+        else:
+            face, size, marker = pal[fixture_colors[kind]], 0.2, "s"
+        false = n in false_nodes
+        markers[marker].append(
+            (
+                *pos[n],
+                (tile * size) ** 2,
+                _hex(face),
+                red if false else "#1e1e1e",
+                lw * (2.2 if false else 0.9),
+            )
+        )
+    for marker, rows in markers.items():
+        if rows:
+            xs, ys, sizes, faces, edges, widths = zip(*rows, strict=True)
+            ax.scatter(
+                xs,
+                ys,
+                s=sizes,
+                c=faces,
+                marker=marker,
+                edgecolors=edges,
+                linewidths=widths,
+                zorder=4,
+            )
+    for n, d in graph.nodes(data=True):
+        x, y = pos[n]
+        text = _label(d)
+        if text:
+            ax.text(
+                x,
+                y + tile * 0.3,
+                text,
+                ha="center",
+                va="top",
+                fontsize=max(5, tile / 6),
+                color=red if n in false_nodes else "#111111",
+                zorder=5,
+                bbox={"boxstyle": "round,pad=0.1", "fc": "white", "ec": "none", "alpha": 0.7},
+            )
+
+
+def draw_belief_panels(
+    layout: Layout,
+    state: GameState,
+    chain_or_beliefs: Any,
+    masks: Any = None,
+    tile: int = 48,
+    path: str | Path | None = None,
+    colors: Mapping[str, Sequence[int]] | None = None,
+    robot: int = 0,
+    user: int = 1,
+    dpi: int = 100,
+) -> np.ndarray:
+    """Four panels side by side for one tick: the world, then the ``true``, ``robot`` and
+    ``pred`` beliefs, each as its scene graph laid out on the kitchen.
+
+    ``chain_or_beliefs`` is a :class:`~overcooked_po.belief.BeliefChain` (after ``reset``), a
+    mapping with keys ``"true"``, ``"robot"``, ``"pred"``, or a ``(true, robot, pred)``
+    tuple. ``masks`` gives the agents' view masks (as for ``draw_world``); without it a
+    chain's ``robot_view`` / ``user_view`` are used. The world panel shades every view, the
+    robot panel the robot's (agent ``robot``), the pred panel the user's (agent ``user``).
+    In a belief panel, nodes sit at their cells; ``holds`` / ``on`` edges are dark,
+    ``can_be_used_with`` edges grey; false beliefs against ``true`` are red, with a dashed line
+    to where the real object is, and a red cross marks a true object the belief lacks.
+    ``tile`` is pixels per cell. Returns the picture as ``(h, w, 3)`` uint8 and, with
+    ``path``, also saves it (format from the suffix). Needs matplotlib (``plots`` extra).
+    """
+    figure_cls, canvas_cls, line2d = _import_matplotlib()
+    true, robot_belief, pred = _beliefs(chain_or_beliefs)
+    painter = painter_for(tile, colors)
+    if masks is None and hasattr(chain_or_beliefs, "robot_view"):
+        views = [None] * len(state.players)
+        views[robot] = chain_or_beliefs.robot_view
+        views[user] = chain_or_beliefs.user_view
+        cells = view_masks(layout, state, views=views)
+    else:
+        cells = view_masks(layout, state, masks)
+
+    def background(shaded: Sequence[int]) -> np.ndarray:
+        img = 255 - (255 - painter.static(layout.terrain).astype(np.uint16)) * 3 // 5
+        img = img.astype(np.uint8)
+        layers = [(cells[i], painter.color_of(i)) for i in shaded if cells[i] is not None]
+        if layers:
+            shade_views(img, tile, layers, 0.3)
+        return img
+
+    world = draw_world(layout, state, masks=cells, tile=tile, colors=colors)
+    h, w = world.shape[:2]
+    title_px, legend_px = 0.32 * dpi, 0.34 * dpi
+    fig = figure_cls(figsize=(4 * w / dpi * 1.02, (h + title_px + legend_px) / dpi), dpi=dpi)
+    canvas_cls(fig)
+    axes = fig.subplots(1, 4)
+    total = h + title_px + legend_px
+    fig.subplots_adjust(
+        left=0.004,
+        right=0.996,
+        bottom=legend_px / total,
+        top=(legend_px + h) / total,
+        wspace=0.02,
+    )
+    panels: list[tuple[str, np.ndarray, Belief | None]] = [
+        (f"world  t={state.timestep}", world, None),
+        ("true", background(range(len(state.players))), true),
+        (f"robot (A{robot})", background([robot]), robot_belief),
+        (f"pred (A{user}, robot's estimate)", background([user]), pred),
+    ]
+    for ax, (title, img, belief) in zip(axes, panels, strict=True):
+        ax.imshow(img, interpolation="nearest")
+        ax.set_axis_off()
+        if belief is not None:
+            wrong = FalseBeliefs({}, ()) if belief is true else false_beliefs(belief, true)
+            _draw_graph(ax, painter, belief.scene_graph(), wrong, tile, line2d)
+            if belief is not true:
+                title += f": {len(wrong.wrong)} false, {len(wrong.missing)} missing"
+        ax.set_xlim(-0.5, w - 0.5)
+        ax.set_ylim(h - 0.5, -0.5)
+        ax.set_title(title, fontsize=max(7, tile / 5))
+    legend = [
+        line2d([], [], color="#262626", lw=2, label="holds / on"),
+        line2d([], [], color="#9a9a9a", lw=1.5, label="can be used with"),
+        line2d([], [], color=_hex(painter.pal["false_belief"]), lw=2, label="false belief"),
+        line2d(
+            [],
+            [],
+            color=_hex(painter.pal["false_belief"]),
+            lw=0,
+            marker="X",
+            mfc="none",
+            label="missing from belief",
+        ),
+    ]
+    fig.legend(handles=legend, loc="lower center", ncol=4, frameon=False, fontsize=max(7, tile / 5))
+    fig.canvas.draw()
+    image = np.asarray(fig.canvas.buffer_rgba())[..., :3].copy()
+    if path is not None:
+        fig.savefig(path, dpi=dpi)
+    return image
