@@ -40,10 +40,11 @@ from pathlib import Path
 
 import numpy as np
 
-sys.dont_write_bytecode = True  # importing the sibling script must not leave __pycache__ in the repo
+sys.dont_write_bytecode = (
+    True  # importing the sibling script must not leave __pycache__ in the repo
+)
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from make_overcooked_ai_goldens import OVERCOOKED_AI_VERSION, make_mdp  # noqa: E402
-
 from overcooked_ai_py.mdp.actions import Action  # noqa: E402
 from overcooked_ai_py.mdp.overcooked_env import Overcooked, OvercookedEnv  # noqa: E402
 from overcooked_ai_py.mdp.overcooked_mdp import ObjectState, SoupState  # noqa: E402
@@ -64,7 +65,9 @@ def build(args):
         pos = tuple(o["position"])
         if mdp.get_terrain_type_at_pos(pos) != "X":
             raise ValueError(f"start object {o} does not lie on a counter")
-        start.add_object(SoupState.from_dict(o) if o["name"] == "soup" else ObjectState(o["name"], pos), pos)
+        start.add_object(
+            SoupState.from_dict(o) if o["name"] == "soup" else ObjectState(o["name"], pos), pos
+        )
     return mdp, start, str(args.grid_json)
 
 
@@ -75,7 +78,9 @@ def load_actions(args):
         rng = np.random.default_rng(args.seed)
         raw = rng.integers(0, len(Action.ALL_ACTIONS), size=(args.random_actions, 2)).tolist()
     for i, ja in enumerate(raw):
-        if len(ja) != 2 or not all(isinstance(a, int) and 0 <= a < len(Action.ALL_ACTIONS) for a in ja):
+        if len(ja) != 2 or not all(
+            isinstance(a, int) and 0 <= a < len(Action.ALL_ACTIONS) for a in ja
+        ):
             raise ValueError(f"joint action {i} is {ja!r}; expected two action indices 0..5")
     return [tuple(int(a) for a in ja) for ja in raw]
 
@@ -86,7 +91,7 @@ def time_transitions(mdp, start, actions, horizon):
     total = 0.0
     perf = time.perf_counter
     for begin in range(0, len(joint), horizon):
-        chunk = joint[begin:begin + horizon]
+        chunk = joint[begin : begin + horizon]
         state = start.deepcopy()  # reset, untimed
         step = mdp.get_state_transition
         t0 = perf()
@@ -97,7 +102,9 @@ def time_transitions(mdp, start, actions, horizon):
 
 
 def make_gym_env(mdp, start, horizon):
-    base_env = OvercookedEnv.from_mdp(mdp, start_state_fn=lambda: start.deepcopy(), horizon=horizon, info_level=0)
+    base_env = OvercookedEnv.from_mdp(
+        mdp, start_state_fn=lambda: start.deepcopy(), horizon=horizon, info_level=0
+    )
     if not hasattr(mdp, "soup_cooking_time"):
         mdp.soup_cooking_time = mdp.recipe_config.get("cook_time") or 20
     if not hasattr(mdp, "num_items_for_soup"):
@@ -112,7 +119,7 @@ def time_gym(env, actions, horizon):
     total = 0.0
     perf = time.perf_counter
     for begin in range(0, len(actions), horizon):
-        chunk = actions[begin:begin + horizon]
+        chunk = actions[begin : begin + horizon]
         env.reset()  # untimed; picks env.agent_idx with numpy's global RNG
         env.base_env.mp  # noqa: B018  untimed: 1.1.0 reloads the motion planner lazily after a reset
         # the env takes (policy agent's action, other's action); keep the mdp joint action as given
@@ -132,13 +139,30 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description="Time Overcooked-AI 1.1.0 transitions and gym steps.")
     src = ap.add_mutually_exclusive_group(required=True)
     src.add_argument("--layout", help="classic layout name, e.g. cramped_room")
-    src.add_argument("--grid-json", type=Path, help="JSON with grid rows, mdp params, old_dynamics, start_objects")
-    ap.add_argument("--old-dynamics", action="store_true", help="with --layout: auto-start cooking at 3 ingredients")
+    src.add_argument(
+        "--grid-json",
+        type=Path,
+        help="JSON with grid rows, mdp params, old_dynamics, start_objects",
+    )
+    ap.add_argument(
+        "--old-dynamics",
+        action="store_true",
+        help="with --layout: auto-start cooking at 3 ingredients",
+    )
     acts = ap.add_mutually_exclusive_group(required=True)
     acts.add_argument("--actions", type=Path, help="JSON list of [a0, a1] action-index pairs")
-    acts.add_argument("--random-actions", type=int, metavar="N", help="N uniformly random joint actions instead")
-    ap.add_argument("--seed", type=int, default=0, help="seed for --random-actions and the gym env's agent index")
-    ap.add_argument("--horizon", type=int, default=400, help="reset to the start state every N steps")
+    acts.add_argument(
+        "--random-actions", type=int, metavar="N", help="N uniformly random joint actions instead"
+    )
+    ap.add_argument(
+        "--seed",
+        type=int,
+        default=0,
+        help="seed for --random-actions and the gym env's agent index",
+    )
+    ap.add_argument(
+        "--horizon", type=int, default=400, help="reset to the start state every N steps"
+    )
     ap.add_argument("--repeat", type=int, default=5, help="repeat K times, report the best")
     args = ap.parse_args(argv)
     if args.horizon < 1 or args.repeat < 1:
@@ -155,19 +179,25 @@ def main(argv=None):
     with contextlib.redirect_stdout(sys.stderr):
         env = make_gym_env(mdp, start, args.horizon)
         env.base_env.mp  # noqa: B018  compute / load the motion planner once, before any timing
-        best_tr = min(time_transitions(mdp, start, actions, args.horizon) for _ in range(args.repeat))
+        best_tr = min(
+            time_transitions(mdp, start, actions, args.horizon) for _ in range(args.repeat)
+        )
         best_gym = min(time_gym(env, actions, args.horizon) for _ in range(args.repeat))
 
-    print(json.dumps({
-        "transition_s_per_step": best_tr / n,
-        "gym_step_s_per_step": best_gym / n,
-        "n_steps": n,
-        "layout": desc,
-        "old_dynamics": bool(getattr(mdp, "old_dynamics", False)),
-        "horizon": args.horizon,
-        "repeat": args.repeat,
-        "overcooked_ai_version": OVERCOOKED_AI_VERSION,
-    }))
+    print(
+        json.dumps(
+            {
+                "transition_s_per_step": best_tr / n,
+                "gym_step_s_per_step": best_gym / n,
+                "n_steps": n,
+                "layout": desc,
+                "old_dynamics": bool(getattr(mdp, "old_dynamics", False)),
+                "horizon": args.horizon,
+                "repeat": args.repeat,
+                "overcooked_ai_version": OVERCOOKED_AI_VERSION,
+            }
+        )
+    )
 
 
 if __name__ == "__main__":

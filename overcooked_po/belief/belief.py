@@ -5,11 +5,15 @@ Belief ids are the tracker's own; they are never the simulator's object ids.
 
 from __future__ import annotations
 
+from collections.abc import Iterator
 from dataclasses import dataclass, field, replace
-from typing import Iterator
+from typing import TYPE_CHECKING, Any
 
 from ..core.layout import Layout
 from ..core.state import Pos
+
+if TYPE_CHECKING:
+    import networkx as nx
 
 COOK_STATES = ("idle", "cooking", "ready")
 
@@ -22,7 +26,8 @@ class BelievedObject:
     Soups carry ``ingredients`` (sorted), ``cook_state`` (idle / cooking / ready) and
     ``cook_tick`` / ``cook_time`` in ticks (-1 while idle). ``exists`` turns False once the
     object is believed consumed (an ingredient potted, a dish plated) or delivered.
-    ``last_seen`` is the tick the object was last observed.
+    ``last_seen`` is the tick the object was last observed (for an object a tracker inferred
+    into being without seeing it, such as a soup potted out of view, the tick of the inference).
     """
 
     id: int
@@ -56,6 +61,7 @@ class Belief:
     objects: dict[int, BelievedObject] = field(default_factory=dict)
     agents: list[BelievedAgent] = field(default_factory=list)
     next_id: int = 0
+    _graph: tuple[Any, Any] | None = field(default=None, init=False, repr=False, compare=False)
 
     def copy(self) -> Belief:
         """An independent copy (objects and agents are copied, the layout is shared)."""
@@ -91,3 +97,25 @@ class Belief:
             if o.exists and o.kind == "soup" and o.holder is None and o.position == pot:
                 return o
         return None
+
+    def scene_graph(self) -> nx.DiGraph:
+        """The belief as a frozen ``networkx.DiGraph``; nodes, attributes and edges are described
+        in :mod:`overcooked_po.belief.scene_graph`.
+
+        Built on demand and cached until the belief changes (compared by content, so edits by
+        hand are noticed too); use ``nx.DiGraph(graph)`` for an editable copy.
+        """
+        from .scene_graph import build_scene_graph
+
+        key = (
+            self.timestep,
+            tuple(_fields(o) for o in self.objects.values()),
+            tuple(_fields(a) for a in self.agents),
+        )
+        if self._graph is None or self._graph[0] != key:
+            self._graph = (key, build_scene_graph(self))
+        return self._graph[1]
+
+
+def _fields(record: BelievedObject | BelievedAgent) -> tuple:
+    return tuple(getattr(record, f) for f in record.__slots__)

@@ -1,0 +1,63 @@
+"""Speed of the belief chain: full ``BeliefChain.update`` ticks per second (three beliefs).
+
+Episodes are played first (seeded, through ``overcooked_po.core.step``), then the chain is
+timed over the recorded states alone, so the figure excludes the game and the players; it
+includes the two ``observe`` calls, rendering the robot belief for ``pred`` and the three
+tracker updates. Scene graphs are excluded (built on demand, not per tick).
+
+    python benchmarks/bench_belief.py                       # RSMM3, robot D4, both trackers
+    python benchmarks/bench_belief.py --layout RSMM5 --view V3 --episodes 5
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(ROOT / "scripts"))
+
+from belief_table import play  # noqa: E402
+
+from overcooked_po.belief import BeliefChain  # noqa: E402
+from overcooked_po.layouts import load  # noqa: E402
+
+
+def bench(layout_name: str, view: str, tracker: str, episodes: int, ticks: int,
+          how: str) -> float:
+    """Chain updates per second over ``episodes`` recorded episodes (best of 3 runs)."""
+    layout = load(layout_name)
+    runs = [play(layout, seed, ticks, how) for seed in range(episodes)]
+    best = 0.0
+    for _ in range(3):
+        n = 0
+        start = time.perf_counter()
+        for states in runs:
+            chain = BeliefChain(layout, view, "D4", tracker=tracker).reset(states[0])
+            for state in states[1:]:
+                chain.update(state)
+            n += len(states) - 1
+        best = max(best, n / (time.perf_counter() - start))
+    return best
+
+
+def main(argv=None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--layout", default="RSMM3")
+    ap.add_argument("--view", default="D4", help="robot view")
+    ap.add_argument("--episodes", type=int, default=3)
+    ap.add_argument("--ticks", type=int, default=930)
+    ap.add_argument("--tracker", action="append", help="tracker name(s); default both")
+    args = ap.parse_args(argv)
+    for tracker in args.tracker or ("lp", "paper-lp"):
+        for how in ("busy", "random"):
+            rate = bench(args.layout, args.view, tracker, args.episodes, args.ticks, how)
+            print(f"{args.layout} robot {args.view} {tracker:8s} {how:6s} play: "
+                  f"{rate:8.0f} chain updates/s ({1e6 / rate:.0f} us each)")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,28 @@
+"""Belief states: what each teammate believes about the kitchen (RULES.md section 4).
+
+    from overcooked_po.belief import BeliefChain
+    chain = BeliefChain(layout, robot_view="D4", user_view="D4", tracker="lp").reset(state)
+    chain.update(next_state)            # after every tick
+    chain.robot.scene_graph()           # a networkx.DiGraph of the robot's belief
+
+Trackers (``make_tracker("paper-lp" | "lp")``) see only symbolic observations; the chain is
+the one place that observes the world.
+"""
+
+from .belief import COOK_STATES, Belief, BelievedAgent, BelievedObject
+from .chain import BeliefChain
+from .metrics import (
+    FALSE_BELIEF_KINDS,
+    BeliefAccuracy,
+    EpisodeAccuracy,
+    compare,
+    correspondence,
+    sa_agreement,
+)
+from .trackers import GOALS, LP, PaperLP, Tracker, cook_state, make_tracker, tracker_names
+
+__all__ = [
+    "COOK_STATES", "FALSE_BELIEF_KINDS", "GOALS", "LP", "Belief", "BeliefAccuracy",
+    "BeliefChain", "BelievedAgent", "BelievedObject", "EpisodeAccuracy", "PaperLP", "Tracker",
+    "compare", "cook_state", "correspondence", "make_tracker", "sa_agreement", "tracker_names",
+]

@@ -1,0 +1,126 @@
+"""The three belief states of a human-robot team, updated each tick (RULES.md section 4).
+
+* ``true``: a tracker of the full world (full view);
+* ``robot``: the robot's belief, from the world filtered by the robot's view;
+* ``pred``: the robot's estimate of the user's belief, from the **robot's belief** rendered as a
+  world (its believed loose objects, the players as observed) and filtered by the user's view,
+  computed from the user's always-known cell and facing. It inherits the robot's false beliefs.
+
+At reset the robot and pred trackers each start from an independent copy of the true initial
+belief (participants see a preview of the kitchen). **(fix)** The authors' software shared one
+object between them.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+from ..core.layout import Layout
+from ..core.state import GameState
+from ..visibility import (
+    Observation,
+    SeenObject,
+    View,
+    ViewLike,
+    make_observation,
+    observe,
+    observer_mask,
+)
+from .belief import Belief
+from .trackers import Tracker, make_tracker
+
+__all__ = ["BeliefChain"]
+
+_FULL = View.parse("full")
+
+
+class BeliefChain:
+    """``true``, ``robot`` and ``pred`` beliefs of one episode, driven by the true GameState.
+
+    ``tracker`` is a tracker name ("lp", "paper-lp") or a factory ``f(layout) -> Tracker``
+    called three times. ``robot`` / ``user`` are agent indices. Call ``reset(state)`` at the
+    start of an episode and ``update(state)`` after every tick; the three beliefs are updated
+    in place (``belief.copy()`` for a snapshot). The last observations are kept as
+    ``true_observation``, ``robot_observation`` and ``pred_observation``.
+    """
+
+    def __init__(
+        self,
+        layout: Layout | str,
+        robot_view: ViewLike,
+        user_view: ViewLike = "D4",
+        tracker: str | Callable[[Layout], Tracker] = "lp",
+        robot: int = 0,
+        user: int = 1,
+    ) -> None:
+        if isinstance(layout, str):
+            from ..layouts import load
+
+            layout = load(layout)
+        self.layout = layout
+        self.robot_view = View.parse(robot_view)
+        self.user_view = View.parse(user_view)
+        n = layout.n_players
+        for role, agent in (("robot", robot), ("user", user)):
+            if isinstance(agent, bool) or not isinstance(agent, int) or not 0 <= agent < n:
+                from ..core.errors import ObservationError
+
+                raise ObservationError(
+                    f"{role} agent {agent!r} is not an agent of layout {layout.name!r}; "
+                    f"valid: {list(range(n))}"
+                )
+        self.robot_index = robot
+        self.user_index = user
+        self.tracker = tracker
+        make = (lambda: make_tracker(tracker, layout)) if isinstance(tracker, str) else (
+            lambda: tracker(layout)
+        )
+        self._trackers = (make(), make(), make())
+        self.true: Belief | None = None
+        self.robot: Belief | None = None
+        self.pred: Belief | None = None
+        self.true_observation: Observation | None = None
+        self.robot_observation: Observation | None = None
+        self.pred_observation: Observation | None = None
+
+    def reset(self, state: GameState) -> BeliefChain:
+        """Start an episode at ``state``: every belief is an independent copy of the truth."""
+        true_t, robot_t, pred_t = self._trackers
+        self._observe(state)
+        self.true = true_t.reset(self.true_observation)
+        self.robot = robot_t.reset(self.robot_observation, initial=self.true)
+        self.pred_observation = self._render()
+        self.pred = pred_t.reset(self.pred_observation, initial=self.true)
+        return self
+
+    def update(self, state: GameState) -> BeliefChain:
+        """Fold in the world after one tick: ``true``, then ``robot``, then ``pred``."""
+        true_t, robot_t, pred_t = self._trackers
+        self._observe(state)
+        true_t.update(self.true_observation)
+        robot_t.update(self.robot_observation)
+        self.pred_observation = self._render()
+        pred_t.update(self.pred_observation)
+        return self
+
+    def _observe(self, state: GameState) -> None:
+        layout = self.layout
+        self.true_observation = observe(layout, state, None, _FULL)
+        self.robot_observation = observe(layout, state, self.robot_index, self.robot_view)
+
+    def _render(self) -> Observation:
+        """The robot's belief as the user would see it: believed loose objects in the user's
+        view, the players as observed."""
+        obs = self.robot_observation
+        user = obs.players[self.user_index]
+        mask = observer_mask(self.layout, self.user_view, user.position, user.orientation)
+        rows = mask.tolist()
+        objects = [
+            SeenObject(o.kind, o.position, o.ingredients, o.cook_tick, o.cook_time)
+            for o in self.robot.objects.values()
+            if o.exists and o.holder is None and rows[o.position[1]][o.position[0]]
+        ]
+        return make_observation(
+            self.layout, obs.timestep, self.user_index, self.user_view, obs.players, objects,
+            mask,
+        )

@@ -1,0 +1,24 @@
+"""Environments: the PettingZoo ParallelEnv and the single-agent Gymnasium env."""
+
+from .encoding import (
+    GridEncoder,
+    SymbolicEncoder,
+    grid_channel_names,
+    max_visible_objects,
+    symbolic_space,
+)
+from .gym_env import DEFAULT_PARTNER, OvercookedPOEnv
+from .parallel import OvercookedPOParallelEnv, env, parallel_env
+
+__all__ = [
+    "DEFAULT_PARTNER",
+    "GridEncoder",
+    "OvercookedPOEnv",
+    "OvercookedPOParallelEnv",
+    "SymbolicEncoder",
+    "env",
+    "grid_channel_names",
+    "max_visible_objects",
+    "parallel_env",
+    "symbolic_space",
+]

@@ -1,0 +1,436 @@
+"""The PettingZoo ParallelEnv of partially observable Overcooked."""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Mapping
+from typing import Any
+
+import gymnasium
+import numpy as np
+from pettingzoo import ParallelEnv
+
+from ..core.errors import (
+    ActionError,
+    LayoutError,
+    ObservationError,
+    OvercookedPOError,
+    StateError,
+    ViewError,
+)
+from ..core.layout import Layout
+from ..core.rules import N_ACTIONS, Event, deliverable_soups, rewards_by_agent
+from ..core.rules import step as core_step
+from ..core.state import GameState
+from ..layouts import load
+from ..visibility import (
+    USER_VIEW,
+    SeenObject,
+    SeenPlayer,
+    View,
+    ViewLike,
+    make_observation,
+    mask_table,
+    observe,
+)
+from .encoding import GridEncoder, SymbolicEncoder, symbolic_space
+
+OBS_TYPES = ("grid", "symbolic")
+RENDER_MODES = ("human", "rgb_array")
+#: Events after which the number of soups that can still be delivered may have changed.
+SUPPLY_EVENTS = frozenset({"potted", "cook_start", "plated", "delivered"})
+_ACTION_MASK = np.ones(N_ACTIONS, np.int8)
+
+
+class OvercookedPOParallelEnv(ParallelEnv):
+    """Partially observable Overcooked, every agent acting at once (PettingZoo ParallelEnv).
+
+    Description:
+        Overcooked-AI's cooperative cooking game (RULES.md §1) on a kitchen of
+        ``overcooked_po.layouts`` (the study's RSMM kitchens or the classic ones). Each agent sees
+        the world through its own view (``V``/``O``/``D`` with a radius in cells, or ``full``):
+        terrain, every agent and every held object are always seen; loose objects (on counters,
+        soups in pots) only inside the view.
+
+    Agents:
+        ``agent_0`` (A0, the robot in the paper), ``agent_1`` (A1, the human), and
+        ``agent_<k>`` for kitchens with more start cells.
+
+    Observation:
+        ``obs_type="grid"``: float32 ``(channels, height, width)``, Overcooked-AI 1.1.0's 26
+        lossless channels in the agent's perspective plus a visibility channel (see
+        :mod:`overcooked_po.envs.encoding`; Overcooked-AI's own layout is ``(width, height,
+        channels)``). ``obs_type="symbolic"``: a Dict of fixed-size int64 arrays.
+
+    Actions:
+        ``Discrete(6)``: 0 N, 1 S, 2 E, 3 W, 4 STAY, 5 INTERACT.
+
+    Rewards:
+        Every agent gets the team's sparse reward of the tick (the sum over agents of delivered
+        soups' values): Overcooked is cooperative. ``infos[agent]`` has the agent's own
+        ``sparse_reward`` and ``shaped_reward`` (shaped rewards are never in the reward).
+
+    Termination:
+        All agents terminate when no more soup can be delivered (``deliverable_soups`` is 0, as
+        in the study kitchens once everything is used up) and are truncated at the horizon
+        (ticks). Then ``agents`` is empty until ``reset``.
+
+    Infos:
+        ``infos[agent]`` has exactly: ``action_mask`` (int8 (6,) ones), ``visible_mask``
+        ((height, width) bool, the same array as the Observation's mask), ``events`` (the tick's
+        ``core.Event`` list), ``symbolic`` (the agent's ``visibility.Observation``),
+        ``agent_index``, ``state`` (the true ``GameState``, for oracle policies and evaluation),
+        ``layout``, ``sparse_reward``, ``shaped_reward``. Every array in the observations and
+        infos is new on every call (nothing aliases data returned earlier).
+
+    Arguments:
+        layout: a built-in name, a path to a ``.kitchen``/``.layout`` file, or a ``Layout``.
+        views: a dict agent -> view spec (agents left out get ``"D4"``), one spec for all, or
+            None (``"D4"`` for all).
+        horizon: episode length in ticks (default: the layout's, 930 for the graded study
+            kitchens, 600 for the practice kitchens, 400 for the classic ones).
+        obs_type: ``"grid"`` or ``"symbolic"``.
+        render_mode: None, ``"rgb_array"`` or ``"human"`` (pygame).
+        line_of_sight: switch on occlusion by the terrain for every view (like ``"D4+los"``).
+
+    ``reset(seed=..., options={"state": GameState})`` may start from a given state of the
+    layout. The game itself draws no random numbers; ``np_random`` (a numpy Generator seeded by
+    ``reset``) is there for wrappers that need the episode's randomness. ``state()`` is the
+    full-state tensor (``state_space``: the lossless channels from agent_0's perspective,
+    nothing hidden); ``game_state`` the true ``GameState``; ``set_views`` changes the views.
+    """
+
+    metadata = {
+        "name": "overcooked_po_v0",
+        "render_modes": list(RENDER_MODES),
+        "render_fps": 10,
+        "is_parallelizable": True,
+    }
+
+    def __init__(
+        self,
+        layout: str | os.PathLike | Layout = "RSMM3",
+        views: Mapping[str, ViewLike] | ViewLike | None = None,
+        horizon: int | None = None,
+        obs_type: str = "grid",
+        render_mode: str | None = None,
+        line_of_sight: bool = False,
+    ) -> None:
+        base = load(layout)
+        if horizon is not None:
+            if isinstance(horizon, bool) or not isinstance(horizon, (int, np.integer)) or (
+                horizon < 1
+            ):
+                raise LayoutError(f"horizon {horizon!r} must be a whole number of ticks >= 1")
+            base = base.replace(horizon=int(horizon))
+        self.layout: Layout = base
+        self.horizon: int = base.horizon
+        if obs_type not in OBS_TYPES:
+            raise ObservationError(f"unknown obs_type {obs_type!r}; valid: {', '.join(OBS_TYPES)}")
+        self.obs_type = obs_type
+        if render_mode is not None and render_mode not in RENDER_MODES:
+            raise OvercookedPOError(
+                f"unknown render_mode {render_mode!r}; valid: None, {', '.join(RENDER_MODES)}"
+            )
+        self.render_mode = render_mode
+        self.metadata = {**type(self).metadata, "render_fps": base.fps}
+        self.possible_agents: list[str] = [f"agent_{i}" for i in range(base.n_players)]
+        self.agents: list[str] = []
+        self._index = {a: i for i, a in enumerate(self.possible_agents)}
+        self._line_of_sight = bool(line_of_sight)
+        self.set_views(views)
+        self._grid = GridEncoder(base, self.horizon)
+        self._symbolic = SymbolicEncoder(base, self.horizon) if obs_type == "symbolic" else None
+        self.observation_spaces = {
+            a: self._grid.observation_space()
+            if self._symbolic is None
+            else symbolic_space(base, self.horizon)
+            for a in self.possible_agents
+        }
+        self.action_spaces = {a: gymnasium.spaces.Discrete(N_ACTIONS) for a in self.possible_agents}
+        self.state_space = self._grid.state_space()
+        self.np_random = np.random.default_rng()
+        self._state: GameState | None = None
+        self._deliverable = float("inf")
+        self._window: Any = None
+        self._loose_source: dict | None = None
+        self._loose: tuple[SeenObject, ...] = ()
+        self._layer: np.ndarray | None = None
+
+    def set_views(self, views: Mapping[str, ViewLike] | ViewLike | None) -> None:
+        """Change the agents' views (same forms as the ``views`` argument); the next
+        observation uses them. The observation spaces do not depend on the views."""
+        parsed = self._parse_views(views, self._line_of_sight)
+        layout = self.layout
+        self.views: dict[str, View] = parsed
+        self._views = [parsed[a] for a in self.possible_agents]
+        self._tables = [
+            mask_table(v, layout.shape, layout.terrain if v.line_of_sight else None)
+            for v in self._views
+        ]
+
+    def _parse_views(self, views: Any, line_of_sight: bool) -> dict[str, View]:
+        if views is None or isinstance(views, (str, View)):
+            spec = USER_VIEW if views is None else views
+            out = {a: View.parse(spec) for a in self.possible_agents}
+        elif isinstance(views, Mapping):
+            unknown = [a for a in views if a not in self._index]
+            if unknown:
+                raise ViewError(
+                    f"views given for unknown agent(s) {unknown}; agents: {self.possible_agents}"
+                )
+            out = {a: View.parse(views.get(a, USER_VIEW)) for a in self.possible_agents}
+        else:
+            out = {a: View.parse(views) for a in self.possible_agents}  # raises ViewError
+        if line_of_sight:
+            out = {a: View(v.kind, v.radius, True) for a, v in out.items()}
+        return out
+
+    # -- spaces ---------------------------------------------------------------------------------
+    def observation_space(self, agent: str) -> gymnasium.spaces.Space:
+        """The observation space of ``agent`` (the same object every call)."""
+        return self.observation_spaces[self._agent(agent)]
+
+    def action_space(self, agent: str) -> gymnasium.spaces.Space:
+        """``Discrete(6)`` for ``agent`` (the same object every call)."""
+        return self.action_spaces[self._agent(agent)]
+
+    def _agent(self, agent: str) -> str:
+        if agent not in self._index:
+            raise ActionError(f"unknown agent {agent!r}; agents: {self.possible_agents}")
+        return agent
+
+    # -- episode --------------------------------------------------------------------------------
+    def reset(
+        self, seed: int | None = None, options: Mapping[str, Any] | None = None
+    ) -> tuple[dict[str, Any], dict[str, dict[str, Any]]]:
+        """Start an episode; ``seed`` reseeds ``np_random``. ``options["state"]`` (a
+        ``GameState`` of this layout) starts from that state instead of the layout's start."""
+        if seed is not None:
+            self.np_random = np.random.default_rng(seed)
+        state = (options or {}).get("state")
+        if state is None:
+            state = self.layout.initial_state()
+        elif not isinstance(state, GameState) or len(state.players) != self.layout.n_players:
+            raise StateError(
+                f"options['state'] must be a GameState with {self.layout.n_players} players, "
+                f"got {state!r}"
+            )
+        self._state = state
+        self._loose_source = None
+        self._deliverable = deliverable_soups(self.layout, state)
+        self.agents = list(self.possible_agents)
+        zeros = [0.0] * self.layout.n_players
+        return self._observe([], zeros, zeros)
+
+    def step(
+        self, actions: Mapping[str, Any]
+    ) -> tuple[
+        dict[str, Any], dict[str, float], dict[str, bool], dict[str, bool], dict[str, dict]
+    ]:
+        """Advance one tick with one action per live agent (``{"agent_0": 5, ...}``).
+
+        Raises ``ActionError`` naming the agent for a missing, unknown or invalid action; the
+        env is then unchanged. Returns observations, rewards (the team's sparse reward),
+        terminations, truncations and infos, keyed by agent.
+        """
+        if not self.agents:
+            if self._state is None:
+                raise StateError("call reset() before step()")
+            raise StateError("the episode is over (terminated or truncated); call reset()")
+        joint = self._joint_action(actions)
+        state, events = core_step(self.layout, self._state, joint)
+        self._state = state
+        n = self.layout.n_players
+        if events:
+            sparse, shaped = rewards_by_agent(events, n)
+            if any(e.kind in SUPPLY_EVENTS for e in events):
+                self._deliverable = deliverable_soups(self.layout, state)
+        else:
+            sparse = shaped = [0.0] * n
+        team = float(sum(sparse))
+        terminated = self._deliverable == 0
+        truncated = state.timestep >= self.horizon
+        obs, infos = self._observe(events, sparse, shaped)
+        agents = self.possible_agents
+        rewards = dict.fromkeys(agents, team)
+        terminations = dict.fromkeys(agents, terminated)
+        truncations = dict.fromkeys(agents, truncated)
+        if terminated or truncated:
+            self.agents = []
+        return obs, rewards, terminations, truncations, infos
+
+    def _joint_action(self, actions: Mapping[str, Any]) -> tuple[int, ...]:
+        if not isinstance(actions, Mapping):
+            raise ActionError(
+                f"actions {actions!r} must be a dict agent -> action for {self.agents}"
+            )
+        if len(actions) != len(self.agents):
+            unknown = [a for a in actions if a not in self._index]
+            if unknown:
+                raise ActionError(
+                    f"action for unknown agent {unknown[0]!r}; agents: {self.possible_agents}"
+                )
+        joint = []
+        for agent in self.agents:
+            try:
+                a = actions[agent]
+            except KeyError:
+                raise ActionError(
+                    f"no action for agent {agent!r}; give one action 0..5 for each of "
+                    f"{self.agents}"
+                ) from None
+            if a.__class__ is not int or not 0 <= a < N_ACTIONS:
+                a = _action_index(agent, a)
+            joint.append(a)
+        return tuple(joint)
+
+    def _observe(
+        self, events: list[Event], sparse: list[float], shaped: list[float]
+    ) -> tuple[dict[str, Any], dict[str, dict[str, Any]]]:
+        """Observations and infos of every agent for the current state.
+
+        Builds each agent's ``visibility.Observation`` exactly as ``visibility.observe`` does,
+        sharing the per-tick work between agents: the players as seen (always observed) and the
+        loose objects as seen (rebuilt only when they change), then one mask filter per agent.
+        """
+        layout, state = self.layout, self._state
+        if state.objects != self._loose_source:
+            self._loose_source = state.objects
+            self._loose = tuple(
+                SeenObject(o.kind, pos, o.ingredients, o.cooking_tick, o.cook_time)
+                for pos, o in state.objects.items()
+            )
+            self._layer = None
+        players = tuple(
+            SeenPlayer(
+                p.position,
+                p.orientation,
+                None
+                if p.held is None
+                else SeenObject(
+                    p.held.kind, p.position, p.held.ingredients, p.held.cooking_tick,
+                    p.held.cook_time, i,
+                ),
+            )
+            for i, p in enumerate(state.players)
+        )
+        grid, symbolic = self._grid, self._symbolic
+        if symbolic is None and self._layer is None:
+            self._layer = grid.object_layer((o.position, o) for o in self._loose)
+        t = state.timestep
+        obs: dict[str, Any] = {}
+        infos: dict[str, dict[str, Any]] = {}
+        for i, agent in enumerate(self.possible_agents):
+            p = state.players[i]
+            mask = self._tables[i].mask(p.position, p.orientation).copy()
+            seen = make_observation(layout, t, i, self._views[i], players, self._loose, mask)
+            if symbolic is None:
+                obs[agent] = grid.encode_masked(t, players, self._layer, mask, i)
+            else:
+                obs[agent] = symbolic.encode(seen, i)
+            infos[agent] = {
+                "action_mask": _ACTION_MASK.copy(),
+                "visible_mask": mask,
+                "events": list(events),
+                "symbolic": seen,
+                "agent_index": i,
+                "state": state,
+                "layout": layout,
+                "sparse_reward": float(sparse[i]),
+                "shaped_reward": float(shaped[i]),
+            }
+        return obs, infos
+
+    # -- state, rendering -----------------------------------------------------------------------
+    @property
+    def game_state(self) -> GameState:
+        """The true current ``GameState`` (do not modify it)."""
+        if self._state is None:
+            raise StateError("call reset() first")
+        return self._state
+
+    def state(self) -> np.ndarray:
+        """The full state: the 26 lossless channels from agent_0's perspective, nothing hidden
+        (float32 ``(channels, height, width)``, in ``state_space``)."""
+        state = self.game_state
+        return self._grid.encode(observe(self.layout, state, None, "full"), 0, visibility=False)
+
+    def render(self) -> np.ndarray | None:
+        """``rgb_array``: an ``(height * tile, width * tile, 3)`` uint8 picture of the world with
+        every agent's view; ``human``: show it in a pygame window. None without a render mode."""
+        if self.render_mode is None:
+            gymnasium.logger.warn(
+                "render() called without a render_mode; pass render_mode='rgb_array' or 'human'"
+            )
+            return None
+        from .. import render as rendering
+
+        state = self.game_state
+        masks = [
+            table.mask(p.position, p.orientation)
+            for table, p in zip(self._tables, state.players, strict=True)
+        ]
+        frame = rendering.draw_world(self.layout, state, masks=masks, views=self._views)
+        if self.render_mode == "rgb_array":
+            return frame
+        if self._window is None:
+            self._window = rendering.HumanWindow(
+                title=f"overcooked_po: {self.layout.name}", fps=self.metadata["render_fps"]
+            )
+        self._window.show(frame)
+        return None
+
+    def close(self) -> None:
+        """Close the human render window, if one is open."""
+        if self._window is not None:
+            self._window.close()
+            self._window = None
+
+    def __getstate__(self) -> dict[str, Any]:
+        d = dict(self.__dict__)
+        d["_window"] = None
+        return d
+
+    def __repr__(self) -> str:
+        views = ", ".join(f"{a}={v}" for a, v in self.views.items())
+        return (
+            f"OvercookedPOParallelEnv({self.layout.name!r}, {views}, horizon={self.horizon}, "
+            f"obs_type={self.obs_type!r})"
+        )
+
+
+def _action_index(agent: str, a: Any) -> int:
+    """The action index of ``a`` (an int, numpy integer or one-element integer array)."""
+    value: Any = a
+    if isinstance(a, np.ndarray) and a.size == 1 and a.dtype.kind in "iu":
+        value = a.reshape(()).item()
+    if isinstance(value, (bool, np.bool_)) or not hasattr(value, "__index__"):
+        value = None
+    else:
+        value = value.__index__()
+    if value is None or not 0 <= value < N_ACTIONS:
+        raise ActionError(
+            f"action {a!r} for agent {agent!r} is invalid; valid actions are the integers 0..5 "
+            "(0 N, 1 S, 2 E, 3 W, 4 STAY, 5 INTERACT)"
+        )
+    return value
+
+
+def parallel_env(
+    layout: str | os.PathLike | Layout = "RSMM3",
+    views: Mapping[str, ViewLike] | ViewLike | None = None,
+    horizon: int | None = None,
+    obs_type: str = "grid",
+    render_mode: str | None = None,
+    line_of_sight: bool = False,
+) -> OvercookedPOParallelEnv:
+    """The PettingZoo ParallelEnv (see :class:`OvercookedPOParallelEnv` for the arguments)."""
+    return OvercookedPOParallelEnv(layout, views, horizon, obs_type, render_mode, line_of_sight)
+
+
+def env(**kwargs: Any):
+    """The same game as a PettingZoo AEC env (``parallel_to_aec`` of :func:`parallel_env`)."""
+    from pettingzoo.utils.conversions import parallel_to_aec
+
+    return parallel_to_aec(parallel_env(**kwargs))
