@@ -1,14 +1,31 @@
 """Policies that play overcooked_po: the A* robot, greedy and random agents, simulated humans.
 
 Every policy has ``reset(seed)`` and ``act(observation, info) -> action``; find one by name
-with :func:`make_policy` (``"random"``, ``"stay"``, ...) or by ``"package.module:Class"``.
+with :func:`make_policy` (``"astar"``, ``"greedy"``, ``"random"``, ``"stay"``, ``"keyboard"``)
+or by ``"package.module:Class"``.
 """
 
+from .astar import AStarRobot
 from .base import Policy
+from .greedy import GreedyAgent
+from .keyboard import KeyboardAgent
 from .registry import make_policy, names, register
 from .simple import RandomAgent, StayAgent
 
 register("random", RandomAgent)
 register("stay", StayAgent)
+register("astar", AStarRobot)
+register("greedy", GreedyAgent)
+register("keyboard", KeyboardAgent)
 
-__all__ = ["Policy", "RandomAgent", "StayAgent", "make_policy", "names", "register"]
+__all__ = [
+    "AStarRobot",
+    "GreedyAgent",
+    "KeyboardAgent",
+    "Policy",
+    "RandomAgent",
+    "StayAgent",
+    "make_policy",
+    "names",
+    "register",
+]

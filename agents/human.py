@@ -1,0 +1,541 @@
+"""Simulated study participants: a teammate that plays, keeps its own limited belief, and answers
+SA questions from it like a person would.
+
+A :class:`SimulatedHuman` stands in for a participant of the study (RULES §2, §5) when no
+recorded study is at hand. It has three parts, each set by a named field of
+:class:`HumanParams`:
+
+* **Play.** A greedy (:class:`agents.GreedyAgent`) or A* state-machine
+  (:class:`agents.AStarRobot`, acting every tick) policy on the true state, slowed by a
+  reaction delay (it stands still for ``reaction_ticks`` ticks each time its hands change) and
+  with occasional mistakes (a uniformly random action with probability ``mistake_p`` per tick).
+* **Belief.** Its own improved-LP tracker (``make_tracker("lp")``), started from the kitchen's
+  initial state (the preview participants see) and fed its own observation through its
+  ``view`` (default D4), degraded in two ways before each update:
+
+  - *attention*: on most ticks it only takes in the cells within ``attention_radius`` cells of
+    itself, plus the pots while it carries an ingredient or a dish (what its goal needs); every
+    ``attend_every`` ticks it takes in its whole view. Unattended cells keep their old belief.
+  - *perception*: each object in the attended cells is missed with probability ``p_miss`` per
+    tick (removed from the observation, so the tracker sees its cell empty).
+
+* **Answers.** Memory decays for what it has not seen: the confidence of a fact seen ``a``
+  seconds ago is ``0.5 ** (a / half_life_s)``. A question's confidence is that of the facts it
+  rests on (see :meth:`SimulatedHuman.confidence`). Below ``unsure_below`` the participant is
+  unsure: it says "No idea" with probability ``p_no_idea`` (where the question offers it), and
+  otherwise guesses a random option with probability ``1 - confidence``. Any answer is replaced
+  by a neighbouring wrong option with probability ``p_wrong``. Availability answers are
+  "Definite" at confidence ``>= definite_above``, else "Likely". Response times are log-normal
+  with median ``rt_median_s`` seconds, longer when unsure.
+
+A participant with no noise (:meth:`HumanParams.ideal`) answers exactly as
+``overcooked_po.sa.answer`` does from an LP tracker with its view. :class:`HumanPopulation`
+samples heterogeneous participants from a seed.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import asdict, dataclass, fields, replace
+from typing import Any
+
+import numpy as np
+
+from overcooked_po.belief.belief import Belief
+from overcooked_po.belief.trackers import Tracker, make_tracker
+from overcooked_po.core.errors import OvercookedPOError
+from overcooked_po.core.layout import Layout
+from overcooked_po.core.rules import N_ACTIONS, STAY
+from overcooked_po.core.state import INGREDIENTS, Pos
+from overcooked_po.sa import NO_IDEA, Query, answer, as_query
+from overcooked_po.sa.questions import QueryLike
+from overcooked_po.visibility import (
+    Observation,
+    View,
+    make_observation,
+    observe,
+    observer_mask,
+)
+
+from .astar import AStarRobot
+from .greedy import GreedyAgent
+
+#: The policies a participant can play with.
+POLICIES = ("greedy", "astar")
+
+_INF = math.inf
+
+
+def _number(name: str, value: Any, low: float, high: float, integer: bool = False) -> None:
+    ok = not isinstance(value, bool) and isinstance(value, (int, float))
+    if integer:
+        ok = ok and float(value).is_integer()
+    if not ok or math.isnan(value) or not low <= value <= high:
+        what = "a whole number" if integer else "a number"
+        raise OvercookedPOError(
+            f"HumanParams.{name}={value!r} is invalid: expected {what} in [{low}, {high}]"
+        )
+
+
+@dataclass(frozen=True)
+class HumanParams:
+    """One simulated participant. Every field is validated on construction: an invalid value
+    raises :class:`~overcooked_po.core.errors.OvercookedPOError` naming the field and its
+    valid range. The defaults are a typical participant of the default population.
+
+    Play:
+        policy: ``"greedy"`` or ``"astar"`` (both plan on the true state).
+        reaction_ticks: ticks (0..50) it stands still after each change of what it holds.
+        mistake_p: probability (0..1) per tick of a uniformly random action instead.
+    Perception and attention:
+        view: its view (RULES §3), e.g. ``"D4"``.
+        p_miss: probability (0..1) per tick that an attended object in view is missed.
+        attention_radius: cells (>= 1, ``inf`` = its whole view) it takes in every tick.
+        attend_every: ticks (1..1000) between looks at its whole view.
+    Memory:
+        half_life_s: seconds (> 0, ``inf`` = perfect memory) for the confidence of an unseen
+            fact to halve.
+        unsure_below: confidence (0..1) below which it is unsure of a fact.
+    Answering:
+        p_no_idea: probability (0..1) of answering "No idea" when unsure.
+        p_wrong: probability (0..1) of picking a neighbouring wrong option.
+        definite_above: confidence (0..1) from which availability answers are "Definite".
+        rt_median_s: median response time in seconds (> 0, at most 120).
+        rt_sigma: spread (0..2) of the log-normal response time.
+    """
+
+    policy: str = "greedy"
+    reaction_ticks: int = 2
+    mistake_p: float = 0.02
+    view: str = "D4"
+    p_miss: float = 0.02
+    attention_radius: float = 3.0
+    attend_every: int = 5
+    half_life_s: float = 20.0
+    unsure_below: float = 0.5
+    p_no_idea: float = 0.3
+    p_wrong: float = 0.12
+    definite_above: float = 0.8
+    rt_median_s: float = 5.0
+    rt_sigma: float = 0.4
+
+    def __post_init__(self) -> None:
+        if self.policy not in POLICIES:
+            raise OvercookedPOError(
+                f"HumanParams.policy={self.policy!r} is invalid: expected one of {POLICIES}"
+            )
+        if not isinstance(self.view, str):
+            raise OvercookedPOError(
+                f"HumanParams.view={self.view!r} is invalid: expected a view string such as "
+                "'D4'"
+            )
+        View.parse(self.view)
+        _number("reaction_ticks", self.reaction_ticks, 0, 50, integer=True)
+        _number("attend_every", self.attend_every, 1, 1000, integer=True)
+        _number("attention_radius", self.attention_radius, 1, _INF)
+        half_life = self.half_life_s
+        if isinstance(half_life, (int, float)) and not isinstance(half_life, bool) \
+                and half_life <= 0:
+            raise OvercookedPOError(
+                f"HumanParams.half_life_s={half_life!r} is invalid: expected seconds > 0 "
+                "(inf for perfect memory)"
+            )
+        _number("half_life_s", half_life, 0, _INF)
+        for name in ("mistake_p", "p_miss", "unsure_below", "p_no_idea", "p_wrong",
+                     "definite_above"):
+            _number(name, getattr(self, name), 0, 1)
+        if isinstance(self.rt_median_s, (int, float)) and self.rt_median_s <= 0:
+            raise OvercookedPOError(
+                f"HumanParams.rt_median_s={self.rt_median_s!r} is invalid: expected seconds "
+                "in (0, 120]"
+            )
+        _number("rt_median_s", self.rt_median_s, 0, 120)
+        _number("rt_sigma", self.rt_sigma, 0, 2)
+        object.__setattr__(self, "reaction_ticks", int(self.reaction_ticks))
+        object.__setattr__(self, "attend_every", int(self.attend_every))
+
+    @classmethod
+    def ideal(cls, view: str = "D4", policy: str = "greedy") -> HumanParams:
+        """A participant without noise: perfect play, perception, attention and memory, and no
+        response noise. It answers like an LP tracker with its view."""
+        return cls(
+            policy=policy, reaction_ticks=0, mistake_p=0.0, view=view, p_miss=0.0,
+            attention_radius=_INF, attend_every=1, half_life_s=_INF, unsure_below=0.5,
+            p_no_idea=0.0, p_wrong=0.0, definite_above=0.8,
+        )
+
+    def to_json(self) -> dict[str, Any]:
+        """The fields as a JSON-safe dict (``inf`` written as the string ``"inf"``)."""
+        return {k: ("inf" if isinstance(v, float) and math.isinf(v) else v)
+                for k, v in asdict(self).items()}
+
+    @classmethod
+    def from_json(cls, d: Mapping[str, Any]) -> HumanParams:
+        """The inverse of :meth:`to_json`; unknown keys raise OvercookedPOError."""
+        names = {f.name for f in fields(cls)}
+        unknown = sorted(set(d) - names)
+        if unknown:
+            raise OvercookedPOError(
+                f"unknown HumanParams fields {unknown}; valid: {sorted(names)}"
+            )
+        return cls(**{k: (_INF if v == "inf" else v) for k, v in d.items()})
+
+
+@dataclass(frozen=True)
+class HumanPopulation:
+    """A seeded population of heterogeneous participants.
+
+    Each participant draws a latent ``skill`` z ~ N(0, 1); every noise parameter is a
+    log-normal or logistic function of ``skill_weight * z`` plus its own N(0, 1) term, so good
+    participants are good at most things, but not all. Participant ``i`` depends only on
+    ``(seed, i)``, so ``sample(5)`` is the start of ``sample(30)``.
+
+    The default medians (reaction 2 ticks, mistakes 2 %, misses 2 % per tick, attention radius
+    3 cells, a full look every 5 ticks, memory half-life 20 s, "No idea" 30 % when unsure,
+    wrong options 12 %, response time 5 s) are calibrated so that scores against the truth on
+    the four graded kitchens spread like the paper's (``docs/human_calibration.md``).
+    """
+
+    seed: int | None = None
+    view: str = "D4"
+    astar_share: float = 0.3
+    skill_weight: float = 0.8
+
+    def __post_init__(self) -> None:
+        View.parse(self.view)
+        for name in ("astar_share", "skill_weight"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, (int, float)) \
+                    or not 0 <= value <= 1:
+                raise OvercookedPOError(
+                    f"HumanPopulation.{name}={value!r} is invalid: expected a number in [0, 1]"
+                )
+
+    def sample(self, n: int) -> list[HumanParams]:
+        """``n`` participants (the same list for the same seed)."""
+        if isinstance(n, bool) or not isinstance(n, int) or n < 0:
+            raise OvercookedPOError(f"n={n!r} is invalid: expected a number of participants "
+                                    ">= 0")
+        children = np.random.SeedSequence(self.seed).spawn(n)
+        return [self._one(np.random.default_rng(s)) for s in children]
+
+    def _one(self, rng: np.random.Generator) -> HumanParams:
+        w = self.skill_weight
+        z = rng.standard_normal()
+        own = math.sqrt(1 - w * w)
+
+        def noise(median: float, spread: float) -> float:
+            """A log-normal factor around ``median``, lower for higher skill."""
+            return median * math.exp(spread * (-w * z + own * rng.standard_normal()))
+
+        def prob(median: float, spread: float) -> float:
+            """A probability around ``median`` on the logit scale, lower for higher skill."""
+            logit = math.log(median / (1 - median)) + spread * (
+                -w * z + own * rng.standard_normal())
+            return 1 / (1 + math.exp(-logit))
+
+        policy = "astar" if rng.random() < self.astar_share else "greedy"
+        return HumanParams(
+            policy=policy,
+            reaction_ticks=min(50, round(noise(2.0, 0.6))),
+            mistake_p=round(prob(0.02, 0.6), 4),
+            view=self.view,
+            p_miss=round(prob(0.02, 0.8), 4),
+            attention_radius=round(max(1.0, noise(3.0, -0.25)), 2),
+            attend_every=max(1, min(1000, round(noise(5.0, 0.5)))),
+            half_life_s=round(noise(20.0, -0.6), 2),
+            unsure_below=0.5,
+            p_no_idea=round(prob(0.3, 0.8), 4),
+            p_wrong=round(prob(0.12, 0.7), 4),
+            definite_above=round(float(rng.uniform(0.6, 0.95)), 3),
+            rt_median_s=round(min(120.0, noise(5.0, 0.3)), 2),
+            rt_sigma=round(float(rng.uniform(0.25, 0.6)), 3),
+        )
+
+
+#: Plausible wrong options for each option of an ordinal or spatial question.
+_NEIGHBOURS: dict[str, dict[str, tuple[str, ...]]] = {
+    "ingredient_location": {
+        "Left half": ("Center-ish", "None available"),
+        "Right half": ("Center-ish", "None available"),
+        "Center-ish": ("Left half", "Right half"),
+        "None available": ("Left half", "Right half", "Center-ish"),
+    },
+    "agent_location": {
+        "Top Left": ("Top Right", "Bottom Left", "Center or In-Between"),
+        "Top Right": ("Top Left", "Bottom Right", "Center or In-Between"),
+        "Bottom Left": ("Bottom Right", "Top Left", "Center or In-Between"),
+        "Bottom Right": ("Bottom Left", "Top Right", "Center or In-Between"),
+        "Center or In-Between": ("Top Left", "Top Right", "Bottom Left", "Bottom Right"),
+    },
+    "pot_fullness": {
+        "Empty": ("1-2 ingredients",),
+        "1-2 ingredients": ("Empty", "3 ingredients (full/cooking)"),
+        "3 ingredients (full/cooking)": ("1-2 ingredients",),
+    },
+    "pot_status": {
+        "Empty": ("1-2 ingredients",),
+        "1-2 ingredients": ("Empty", "Cooking"),
+        "Cooking": ("1-2 ingredients", "Finished cooking"),
+        "Finished cooking": ("Cooking",),
+    },
+    "soups_remaining": {
+        "No soups": ("1-2 soups",),
+        "1-2 soups": ("No soups", "3-4 soups"),
+        "3-4 soups": ("1-2 soups", "5+ soups"),
+        "5+ soups": ("3-4 soups",),
+    },
+}
+
+
+class SimulatedHuman:
+    """A simulated study participant (see the module docstring).
+
+    Arguments:
+        params: its :class:`HumanParams` (default: a typical participant); keyword arguments
+            override single fields, e.g. ``SimulatedHuman(p_wrong=0.0)``.
+        seed: seeds its play, perception and answers (independent streams).
+
+    ``perceive(info)`` folds the tick's observation into its belief (once per tick; ``act``
+    calls it); ``belief`` is its current Belief; ``answer_question(query)`` answers from it.
+    """
+
+    def __init__(
+        self, params: HumanParams | None = None, seed: int | None = None, **overrides: Any
+    ) -> None:
+        params = HumanParams() if params is None else params
+        if not isinstance(params, HumanParams):
+            raise OvercookedPOError(f"params={params!r} is invalid: expected a HumanParams")
+        if overrides:
+            names = {f.name for f in fields(HumanParams)}
+            unknown = sorted(set(overrides) - names)
+            if unknown:
+                raise OvercookedPOError(
+                    f"unknown SimulatedHuman parameters {unknown}; valid: {sorted(names)}"
+                )
+            params = replace(params, **overrides)
+        self.params = params
+        self.view = View.parse(params.view)
+        self._seed = seed
+        self.reset()
+
+    def reset(self, seed: int | None = None) -> None:
+        """Forget the episode; a seed reseeds every stream."""
+        if seed is not None:
+            self._seed = seed
+        play, see, say, inner = np.random.SeedSequence(self._seed).spawn(4)
+        self._play_rng = np.random.default_rng(play)
+        self._see_rng = np.random.default_rng(see)
+        self._say_rng = np.random.default_rng(say)
+        inner_seed = int(inner.generate_state(1)[0])
+        if self.params.policy == "astar":
+            self._inner = AStarRobot(act_every=1, plan_on="truth", seed=inner_seed)
+        else:
+            self._inner = GreedyAgent(seed=inner_seed)
+        self._layout: Layout | None = None
+        self._me = 1
+        self._t = -1
+        self._tracker: Tracker | None = None
+        self._seen_at: np.ndarray | None = None
+        self._held: str | None = None
+        self._pause = 0
+        self.belief: Belief | None = None
+
+    # -- perception ---------------------------------------------------------------------------
+    def perceive(self, info: Mapping[str, Any]) -> Belief:
+        """Update the belief with this tick's observation (``info["symbolic"]`` through its
+        view, else the view of ``info["state"]``); a second call in the same tick does
+        nothing. Returns its Belief."""
+        layout = info["layout"]
+        me = info.get("agent_index", 1)
+        obs = self._observation(layout, me, info)
+        t = obs.timestep
+        if layout is not self._layout or me != self._me or t < self._t:
+            self._start(layout, me)
+        elif t == self._t:
+            return self.belief
+        self._t = t
+        obs = self._degrade(layout, obs)
+        if self._tracker is None:
+            tracker = self._tracker = make_tracker("lp", layout)
+            initial = None
+            if t == 0:
+                initial = tracker.reset(observe(layout, layout.initial_state(), None, "full"))
+            self.belief = tracker.reset(obs, initial)
+            self._seen_at = np.full(layout.shape, 0 if t == 0 else -(1 << 30), dtype=np.int64)
+        else:
+            self.belief = self._tracker.update(obs)
+        self._seen_at[obs.mask] = t
+        return self.belief
+
+    def _start(self, layout: Layout, me: int) -> None:
+        self._layout = layout
+        self._me = me
+        self._tracker = None
+        self._held = None
+        self._pause = 0
+        self._inner.reset()
+
+    def _observation(self, layout: Layout, me: int, info: Mapping[str, Any]) -> Observation:
+        obs = info.get("symbolic")
+        view = self.view
+        if obs is None or obs.observer != me:
+            return observe(layout, info["state"], me, view)
+        if obs.view != view:
+            p = obs.players[me]
+            mask = observer_mask(layout, view, p.position, p.orientation)
+            if obs.view.kind != "full":
+                mask = mask & obs.mask
+            obs = make_observation(layout, obs.timestep, me, view, obs.players, obs.objects,
+                                   mask)
+        return obs
+
+    def _degrade(self, layout: Layout, obs: Observation) -> Observation:
+        """Attention and misses: what of the observation reaches the belief this tick."""
+        p = self.params
+        mask = obs.mask
+        if p.attention_radius < _INF and obs.timestep % p.attend_every:
+            mask = mask & self._attended(layout, obs)
+        objects = obs.objects
+        if mask is not obs.mask or p.p_miss > 0:
+            rows = mask.tolist()
+            kept = [o for o in objects if rows[o.position[1]][o.position[0]]]
+            if p.p_miss > 0 and kept:
+                missed = self._see_rng.random(len(kept)) < p.p_miss
+                kept = [o for o, m in zip(kept, missed.tolist(), strict=True) if not m]
+            if mask is obs.mask and len(kept) == len(objects):
+                return obs
+            return obs._replace(mask=mask, objects=tuple(kept))
+        return obs
+
+    def _attended(self, layout: Layout, obs: Observation) -> np.ndarray:
+        """Cells within the attention radius, plus the pots while carrying something for one."""
+        x, y = obs.players[self._me].position
+        h, w = layout.shape
+        ys, xs = np.ogrid[:h, :w]
+        r = self.params.attention_radius
+        near = (xs - x) ** 2 + (ys - y) ** 2 <= r * r
+        held = obs.players[self._me].held
+        if held is not None and (held.kind in INGREDIENTS or held.kind == "dish"):
+            for px, py in layout.pot_positions:
+                near[py, px] = True
+        return near
+
+    # -- play ---------------------------------------------------------------------------------
+    def act(self, observation: Any, info: Mapping[str, Any]) -> int:
+        """This tick's action: perceive, then the policy's action, after any reaction delay,
+        or (rarely) a random one."""
+        self.perceive(info)
+        state = info["state"]
+        held = state.players[self._me].held
+        kind = None if held is None else held.kind
+        if kind != self._held:
+            self._held = kind
+            self._pause = self.params.reaction_ticks
+        if self._pause > 0:
+            self._pause -= 1
+            return STAY
+        p = self.params
+        if p.mistake_p > 0 and self._play_rng.random() < p.mistake_p:
+            return int(self._play_rng.integers(N_ACTIONS))
+        return self._inner.act(observation, info)
+
+    # -- answers ------------------------------------------------------------------------------
+    def _decay(self, since: int) -> float:
+        """Confidence in a fact last seen at tick ``since``."""
+        half = self.params.half_life_s
+        if math.isinf(half):
+            return 1.0
+        age_s = (self._t - since) / self._layout.fps
+        return 0.5 ** (max(0.0, age_s) / half)
+
+    def _cell_confidence(self, cell: Pos) -> float:
+        return self._decay(int(self._seen_at[cell[1], cell[0]]))
+
+    def confidence(self, query: QueryLike, respondent: int | None = None) -> float:
+        """How sure (0..1) the participant is of the facts a question rests on.
+
+        Ingredient location: the nearest believed ingredient's (by when it was last seen).
+        Availability: the best-remembered loose ingredient of the kind, or, when it believes
+        none is left, the latest sighting of one (when it last saw one go). Agent location and
+        its own activity: 1 (always observed). Pots: when the pot was last in view. The
+        teammate's activity: 1 when the teammate holds something, else the least recent pot.
+        Soups remaining: the mean over the loose objects it believes in and the pots.
+        """
+        q = as_query(query)
+        b = self._need_belief()
+        me = self._me if respondent is None else respondent
+        qid = q.question_id
+        if qid in ("ingredient_location", "ingredient_available"):
+            loose = list(b.loose(q.variant))
+            if not loose:
+                gone = [o.last_seen for o in b.objects.values() if o.kind == q.variant]
+                return self._decay(max(gone, default=0))
+            if qid == "ingredient_available":
+                return self._decay(max(o.last_seen for o in loose))
+            cell = answer(q, b, me).fact.cell
+            return self._decay(max(o.last_seen for o in loose if o.position == cell))
+        if qid == "agent_location":
+            return 1.0
+        pots = self._layout.pot_positions
+        if qid in ("pot_fullness", "pot_status"):
+            return self._cell_confidence(answer(q, b, me).fact.pot)
+        if qid == "agent_activity":
+            subject = me if q.variant == "you" else 1 - me
+            if q.variant == "you" or b.agents[subject].held is not None:
+                return 1.0
+            return min(self._cell_confidence(p) for p in pots)
+        pot_set = set(pots)
+        values = [self._decay(o.last_seen) for o in b.existing()
+                  if o.holder is None and o.position not in pot_set]
+        values += [self._cell_confidence(p) for p in pots]
+        return sum(values) / len(values)
+
+    def answer_question(
+        self, query: QueryLike, respondent: int | None = None
+    ) -> tuple[str, float]:
+        """``(option, response_time_s)``: the participant's answer to an SA question from its
+        own belief, asked of ``respondent`` (default: itself), and the seconds it took."""
+        q = as_query(query)
+        b = self._need_belief()
+        me = self._me if respondent is None else respondent
+        p = self.params
+        rng = self._say_rng
+        option = answer(q, b, me).option
+        c = self.confidence(q, me)
+        unsure = c < p.unsure_below
+        offers_no_idea = NO_IDEA in q.options
+        if unsure and offers_no_idea and p.p_no_idea > 0 and rng.random() < p.p_no_idea:
+            option = NO_IDEA
+        else:
+            if c < 1 and rng.random() < 1 - c:
+                choices = [o for o in q.options if o != NO_IDEA]
+                option = choices[int(rng.integers(len(choices)))]
+            if p.p_wrong > 0 and rng.random() < p.p_wrong:
+                option = self._neighbour(q, option, rng)
+            if q.question_id == "ingredient_available":
+                strength = "Definite" if c >= p.definite_above else "Likely"
+                option = f"{strength} {option.split()[-1]}"
+        rt = p.rt_median_s * math.exp(p.rt_sigma * rng.standard_normal()) * (2 - c)
+        return option, round(rt, 2)
+
+    @staticmethod
+    def _neighbour(q: Query, option: str, rng: np.random.Generator) -> str:
+        """A plausible wrong option next to ``option``."""
+        qid = q.question_id
+        if qid == "ingredient_available":
+            return "Likely NO" if option.endswith("YES") else "Likely YES"
+        table = _NEIGHBOURS.get(qid)
+        if table is not None:
+            near = table[option]
+        else:
+            near = tuple(o for o in q.options if o not in (option, NO_IDEA))
+        return near[int(rng.integers(len(near)))]
+
+    def _need_belief(self) -> Belief:
+        if self.belief is None:
+            raise OvercookedPOError(
+                "SimulatedHuman has no belief yet: call perceive(info) or act(...) first"
+            )
+        return self.belief
