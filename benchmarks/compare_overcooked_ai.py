@@ -68,6 +68,9 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--horizon", type=int, default=400)
     parser.add_argument("--repeat", type=int, default=5)
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--study-layout", default="RSMM3",
+                        help="a kitchen without dispensers, timed on this package alone "
+                        "(Overcooked-AI cannot load kitchens without dispensers)")
     args = parser.parse_args(argv)
     if not args.ref_python:
         parser.error("give --ref-python (see benchmarks/reference/README.md)")
@@ -85,10 +88,15 @@ def main(argv: list[str] | None = None) -> None:
         ("engine transition", ours_engine, ref["transition_s_per_step"]),
         ("env step, grid obs (both agents)", ours_env, ref["gym_step_s_per_step"]),
     ]
+    study = layouts.load(args.study_layout)
+    study_engine = time_engine(args.study_layout, actions, study.horizon, args.repeat)
+    study_env = time_parallel_env(args.study_layout, actions, study.horizon, repeat=args.repeat)
     print(f"{args.layout}, {args.steps} seeded random joint actions, best of {args.repeat}")
     print(f"{'what':34} {'overcooked_po us':>17} {'Overcooked-AI us':>17} {'ratio':>7}")
     for name, ours, theirs in rows:
         print(f"{name:34} {ours * 1e6:17.1f} {theirs * 1e6:17.1f} {theirs / ours:6.1f}x")
+    print(f"{args.study_layout} (this package only): engine {1 / study_engine:,.0f} transitions/s, "
+          f"env {1 / study_env:,.0f} steps/s")
 
 
 if __name__ == "__main__":
