@@ -6,7 +6,7 @@ Belief ids are the tracker's own; they are never the simulator's object ids.
 from __future__ import annotations
 
 from collections.abc import Iterator
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
 from ..core.layout import Layout
@@ -41,6 +41,13 @@ class BelievedObject:
     exists: bool = True
     last_seen: int = 0
 
+    def copy(self) -> BelievedObject:
+        """An independent copy."""
+        return BelievedObject(
+            self.id, self.kind, self.position, self.holder, self.ingredients, self.cook_state,
+            self.cook_tick, self.cook_time, self.exists, self.last_seen,
+        )
+
 
 @dataclass(slots=True)
 class BelievedAgent:
@@ -68,8 +75,8 @@ class Belief:
         return Belief(
             self.layout,
             self.timestep,
-            {i: replace(o) for i, o in self.objects.items()},
-            [replace(a) for a in self.agents],
+            {i: o.copy() for i, o in self.objects.items()},
+            [BelievedAgent(a.position, a.orientation, a.held, a.goal) for a in self.agents],
             self.next_id,
         )
 
