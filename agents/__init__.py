@@ -1,13 +1,15 @@
 """Policies that play overcooked_po: the A* robot, greedy and random agents, simulated humans.
 
 Every policy has ``reset(seed)`` and ``act(observation, info) -> action``; find one by name
-with :func:`make_policy` (``"astar"``, ``"greedy"``, ``"random"``, ``"stay"``, ``"keyboard"``)
+with :func:`make_policy` (``"astar"``, ``"greedy"``, ``"human"``, ``"random"``, ``"stay"``,
+``"keyboard"``)
 or by ``"package.module:Class"``.
 """
 
 from .astar import AStarRobot
 from .base import Policy
 from .greedy import GreedyAgent
+from .human import HumanParams, HumanPopulation, SimulatedHuman
 from .keyboard import KeyboardAgent
 from .registry import make_policy, names, register
 from .simple import RandomAgent, StayAgent
@@ -17,13 +19,17 @@ register("stay", StayAgent)
 register("astar", AStarRobot)
 register("greedy", GreedyAgent)
 register("keyboard", KeyboardAgent)
+register("human", SimulatedHuman)
 
 __all__ = [
     "AStarRobot",
     "GreedyAgent",
+    "HumanParams",
+    "HumanPopulation",
     "KeyboardAgent",
     "Policy",
     "RandomAgent",
+    "SimulatedHuman",
     "StayAgent",
     "make_policy",
     "names",

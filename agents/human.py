@@ -22,9 +22,10 @@ recorded study is at hand. It has three parts, each set by a named field of
 * **Answers.** Memory decays for what it has not seen: the confidence of a fact seen ``a``
   seconds ago is ``0.5 ** (a / half_life_s)``. A question's confidence is that of the facts it
   rests on (see :meth:`SimulatedHuman.confidence`). Below ``unsure_below`` the participant is
-  unsure: it says "No idea" with probability ``p_no_idea`` (where the question offers it), and
-  otherwise guesses a random option with probability ``1 - confidence``. Any answer is replaced
-  by a neighbouring wrong option with probability ``p_wrong``. Availability answers are
+  unsure and says "No idea" with probability ``p_no_idea`` (where the question offers it).
+  Otherwise it answers from its belief, except that with probability ``1 - confidence`` it
+  guesses a random option instead (a fading memory), and with probability ``p_wrong`` it picks
+  a neighbouring wrong option (a slip). Availability answers are
   "Definite" at confidence ``>= definite_above``, else "Likely". Response times are log-normal
   with median ``rt_median_s`` seconds, longer when unsure.
 
@@ -44,7 +45,7 @@ import numpy as np
 
 from overcooked_po.belief.belief import Belief
 from overcooked_po.belief.trackers import Tracker, make_tracker
-from overcooked_po.core.errors import OvercookedPOError
+from overcooked_po.core.errors import OvercookedPOError, ViewError
 from overcooked_po.core.layout import Layout
 from overcooked_po.core.rules import N_ACTIONS, STAY
 from overcooked_po.core.state import INGREDIENTS, Pos
@@ -67,14 +68,23 @@ POLICIES = ("greedy", "astar")
 _INF = math.inf
 
 
-def _number(name: str, value: Any, low: float, high: float, integer: bool = False) -> None:
-    ok = not isinstance(value, bool) and isinstance(value, (int, float))
-    if integer:
-        ok = ok and float(value).is_integer()
-    if not ok or math.isnan(value) or not low <= value <= high:
+def _number(
+    name: str, value: Any, low: float, high: float, integer: bool = False,
+    open_low: bool = False, unit: str = "",
+) -> None:
+    """Raise naming ``HumanParams.<name>`` unless ``value`` is a number in the range."""
+    ok = not isinstance(value, bool) and isinstance(value, (int, float)) \
+        and not math.isnan(value)
+    if ok and integer:
+        ok = float(value).is_integer()
+    if ok:
+        ok = (low < value if open_low else low <= value) and value <= high
+    if not ok:
         what = "a whole number" if integer else "a number"
+        bracket = "(" if open_low else "["
         raise OvercookedPOError(
-            f"HumanParams.{name}={value!r} is invalid: expected {what} in [{low}, {high}]"
+            f"HumanParams.{name}={value!r} is invalid: expected {what}{unit} in "
+            f"{bracket}{low}, {high}]"
         )
 
 
@@ -112,10 +122,10 @@ class HumanParams:
     p_miss: float = 0.02
     attention_radius: float = 3.0
     attend_every: int = 5
-    half_life_s: float = 20.0
+    half_life_s: float = 15.0
     unsure_below: float = 0.5
     p_no_idea: float = 0.3
-    p_wrong: float = 0.12
+    p_wrong: float = 0.18
     definite_above: float = 0.8
     rt_median_s: float = 5.0
     rt_sigma: float = 0.4
@@ -125,32 +135,21 @@ class HumanParams:
             raise OvercookedPOError(
                 f"HumanParams.policy={self.policy!r} is invalid: expected one of {POLICIES}"
             )
-        if not isinstance(self.view, str):
-            raise OvercookedPOError(
-                f"HumanParams.view={self.view!r} is invalid: expected a view string such as "
-                "'D4'"
-            )
-        View.parse(self.view)
-        _number("reaction_ticks", self.reaction_ticks, 0, 50, integer=True)
-        _number("attend_every", self.attend_every, 1, 1000, integer=True)
-        _number("attention_radius", self.attention_radius, 1, _INF)
-        half_life = self.half_life_s
-        if isinstance(half_life, (int, float)) and not isinstance(half_life, bool) \
-                and half_life <= 0:
-            raise OvercookedPOError(
-                f"HumanParams.half_life_s={half_life!r} is invalid: expected seconds > 0 "
-                "(inf for perfect memory)"
-            )
-        _number("half_life_s", half_life, 0, _INF)
+        try:
+            if not isinstance(self.view, str):
+                raise ViewError("expected a view string such as 'D4'")
+            object.__setattr__(self, "view", str(View.parse(self.view)))
+        except ViewError as e:
+            raise OvercookedPOError(f"HumanParams.view={self.view!r} is invalid: {e}") from None
+        _number("reaction_ticks", self.reaction_ticks, 0, 50, integer=True, unit=" of ticks")
+        _number("attend_every", self.attend_every, 1, 1000, integer=True, unit=" of ticks")
+        _number("attention_radius", self.attention_radius, 1, _INF, unit=" of cells")
+        _number("half_life_s", self.half_life_s, 0, _INF, open_low=True,
+                unit=" of seconds (inf: perfect memory)")
         for name in ("mistake_p", "p_miss", "unsure_below", "p_no_idea", "p_wrong",
                      "definite_above"):
             _number(name, getattr(self, name), 0, 1)
-        if isinstance(self.rt_median_s, (int, float)) and self.rt_median_s <= 0:
-            raise OvercookedPOError(
-                f"HumanParams.rt_median_s={self.rt_median_s!r} is invalid: expected seconds "
-                "in (0, 120]"
-            )
-        _number("rt_median_s", self.rt_median_s, 0, 120)
+        _number("rt_median_s", self.rt_median_s, 0, 120, open_low=True, unit=" of seconds")
         _number("rt_sigma", self.rt_sigma, 0, 2)
         object.__setattr__(self, "reaction_ticks", int(self.reaction_ticks))
         object.__setattr__(self, "attend_every", int(self.attend_every))
@@ -182,6 +181,12 @@ class HumanParams:
         return cls(**{k: (_INF if v == "inf" else v) for k, v in d.items()})
 
 
+#: Nobody in a population is flawless: every participant slips at least this often (a
+#: probability per answer), and forgets with a half-life of at most this many seconds.
+MIN_P_WRONG = 0.05
+MAX_HALF_LIFE_S = 60.0
+
+
 @dataclass(frozen=True)
 class HumanPopulation:
     """A seeded population of heterogeneous participants.
@@ -191,25 +196,32 @@ class HumanPopulation:
     participants are good at most things, but not all. Participant ``i`` depends only on
     ``(seed, i)``, so ``sample(5)`` is the start of ``sample(30)``.
 
-    The default medians (reaction 2 ticks, mistakes 2 %, misses 2 % per tick, attention radius
-    3 cells, a full look every 5 ticks, memory half-life 20 s, "No idea" 30 % when unsure,
-    wrong options 12 %, response time 5 s) are calibrated so that scores against the truth on
-    the four graded kitchens spread like the paper's (``docs/human_calibration.md``).
+    The medians (those of :class:`HumanParams`' defaults: reaction 2 ticks, mistakes 2 %,
+    misses 2 % per tick, attention radius 3 cells, a full look every 5 ticks, memory half-life
+    15 s, "No idea" 30 % when unsure, wrong options 18 %, response time 5 s) and ``spread``
+    (a factor on every parameter's spread) are calibrated so that scores against the truth on
+    the four graded kitchens spread like the paper's (``docs/human_calibration.md``). Slips
+    never fall below :data:`MIN_P_WRONG` and memory half-lives never exceed
+    :data:`MAX_HALF_LIFE_S`, so that nobody is perfect throughout.
+    ``astar_share`` is the share of participants who play like the A* robot (the rest play
+    greedily); ``skill_weight`` (0..1) how much the latent skill drives each parameter.
     """
 
     seed: int | None = None
     view: str = "D4"
     astar_share: float = 0.3
     skill_weight: float = 0.8
+    spread: float = 1.2
 
     def __post_init__(self) -> None:
         View.parse(self.view)
-        for name in ("astar_share", "skill_weight"):
+        for name, high in (("astar_share", 1), ("skill_weight", 1), ("spread", 5)):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, (int, float)) \
-                    or not 0 <= value <= 1:
+                    or not 0 <= value <= high:
                 raise OvercookedPOError(
-                    f"HumanPopulation.{name}={value!r} is invalid: expected a number in [0, 1]"
+                    f"HumanPopulation.{name}={value!r} is invalid: expected a number in "
+                    f"[0, {high}]"
                 )
 
     def sample(self, n: int) -> list[HumanParams]:
@@ -225,15 +237,17 @@ class HumanPopulation:
         z = rng.standard_normal()
         own = math.sqrt(1 - w * w)
 
+        def shift(spread: float) -> float:
+            """A normal deviate, lower for higher skill, scaled by ``spread``."""
+            return self.spread * spread * (-w * z + own * rng.standard_normal())
+
         def noise(median: float, spread: float) -> float:
-            """A log-normal factor around ``median``, lower for higher skill."""
-            return median * math.exp(spread * (-w * z + own * rng.standard_normal()))
+            """A log-normal value around ``median`` (a negative spread: higher for skill)."""
+            return median * math.exp(shift(spread))
 
         def prob(median: float, spread: float) -> float:
-            """A probability around ``median`` on the logit scale, lower for higher skill."""
-            logit = math.log(median / (1 - median)) + spread * (
-                -w * z + own * rng.standard_normal())
-            return 1 / (1 + math.exp(-logit))
+            """A probability around ``median`` on the logit scale."""
+            return 1 / (1 + math.exp(-(math.log(median / (1 - median)) + shift(spread))))
 
         policy = "astar" if rng.random() < self.astar_share else "greedy"
         return HumanParams(
@@ -244,10 +258,10 @@ class HumanPopulation:
             p_miss=round(prob(0.02, 0.8), 4),
             attention_radius=round(max(1.0, noise(3.0, -0.25)), 2),
             attend_every=max(1, min(1000, round(noise(5.0, 0.5)))),
-            half_life_s=round(noise(20.0, -0.6), 2),
+            half_life_s=round(min(MAX_HALF_LIFE_S, noise(15.0, -0.6)), 2),
             unsure_below=0.5,
             p_no_idea=round(prob(0.3, 0.8), 4),
-            p_wrong=round(prob(0.12, 0.7), 4),
+            p_wrong=round(MIN_P_WRONG + (1 - MIN_P_WRONG) * prob(0.14, 0.7), 4),
             definite_above=round(float(rng.uniform(0.6, 0.95)), 3),
             rt_median_s=round(min(120.0, noise(5.0, 0.3)), 2),
             rt_sigma=round(float(rng.uniform(0.25, 0.6)), 3),
@@ -371,6 +385,7 @@ class SimulatedHuman:
 
     def _start(self, layout: Layout, me: int) -> None:
         self._layout = layout
+        self._attention: dict[tuple[Pos, bool], np.ndarray] = {}
         self._me = me
         self._tracker = None
         self._held = None
@@ -410,16 +425,22 @@ class SimulatedHuman:
         return obs
 
     def _attended(self, layout: Layout, obs: Observation) -> np.ndarray:
-        """Cells within the attention radius, plus the pots while carrying something for one."""
-        x, y = obs.players[self._me].position
-        h, w = layout.shape
-        ys, xs = np.ogrid[:h, :w]
-        r = self.params.attention_radius
-        near = (xs - x) ** 2 + (ys - y) ** 2 <= r * r
-        held = obs.players[self._me].held
-        if held is not None and (held.kind in INGREDIENTS or held.kind == "dish"):
-            for px, py in layout.pot_positions:
-                near[py, px] = True
+        """Cells within the attention radius, plus the pots while carrying something for one
+        (cached per cell and whether it carries such a thing)."""
+        me = obs.players[self._me]
+        carrying = me.held is not None and (me.held.kind in INGREDIENTS or me.held.kind == "dish")
+        key = (me.position, carrying)
+        near = self._attention.get(key)
+        if near is None:
+            x, y = me.position
+            h, w = layout.shape
+            ys, xs = np.ogrid[:h, :w]
+            r = self.params.attention_radius
+            near = (xs - x) ** 2 + (ys - y) ** 2 <= r * r
+            if carrying:
+                for px, py in layout.pot_positions:
+                    near[py, px] = True
+            self._attention[key] = near
         return near
 
     # -- play ---------------------------------------------------------------------------------
@@ -456,9 +477,10 @@ class SimulatedHuman:
     def confidence(self, query: QueryLike, respondent: int | None = None) -> float:
         """How sure (0..1) the participant is of the facts a question rests on.
 
-        Ingredient location: the nearest believed ingredient's (by when it was last seen).
-        Availability: the best-remembered loose ingredient of the kind, or, when it believes
-        none is left, the latest sighting of one (when it last saw one go). Agent location and
+        Ingredient location: the nearest believed ingredient's (by when it was last seen; a
+        dispenser, being terrain, is certain). Availability: the best-remembered loose
+        ingredient of the kind, or, when it believes none is left, the latest sighting of one
+        (when it last saw one go); certain with a dispenser of the kind. Agent location and
         its own activity: 1 (always observed). Pots: when the pot was last in view. The
         teammate's activity: 1 when the teammate holds something, else the least recent pot.
         Soups remaining: the mean over the loose objects it believes in and the pots.
@@ -467,18 +489,23 @@ class SimulatedHuman:
         b = self._need_belief()
         me = self._me if respondent is None else respondent
         qid = q.question_id
+        layout = self._layout
         if qid in ("ingredient_location", "ingredient_available"):
-            loose = list(b.loose(q.variant))
+            kind = q.variant
+            if qid == "ingredient_available" and kind in layout.dispensers.values():
+                return 1.0
+            loose = list(b.loose(kind))
             if not loose:
-                gone = [o.last_seen for o in b.objects.values() if o.kind == q.variant]
+                gone = [o.last_seen for o in b.objects.values() if o.kind == kind]
                 return self._decay(max(gone, default=0))
             if qid == "ingredient_available":
                 return self._decay(max(o.last_seen for o in loose))
             cell = answer(q, b, me).fact.cell
-            return self._decay(max(o.last_seen for o in loose if o.position == cell))
+            seen = [o.last_seen for o in loose if o.position == cell]
+            return self._decay(max(seen)) if seen else 1.0  # else a dispenser (terrain)
         if qid == "agent_location":
             return 1.0
-        pots = self._layout.pot_positions
+        pots = layout.pot_positions
         if qid in ("pot_fullness", "pot_status"):
             return self._cell_confidence(answer(q, b, me).fact.pot)
         if qid == "agent_activity":
@@ -490,7 +517,7 @@ class SimulatedHuman:
         values = [self._decay(o.last_seen) for o in b.existing()
                   if o.holder is None and o.position not in pot_set]
         values += [self._cell_confidence(p) for p in pots]
-        return sum(values) / len(values)
+        return sum(values) / len(values) if values else 1.0
 
     def answer_question(
         self, query: QueryLike, respondent: int | None = None

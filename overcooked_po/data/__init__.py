@@ -22,12 +22,17 @@ from .study import Study, episode_files, load_study
 
 
 def __getattr__(name: str):
-    # The validator loads on first use, so that ``python -m overcooked_po.data.validate`` runs
-    # the module once.
+    # The validator and the simulator load on first use, so that ``python -m
+    # overcooked_po.data.validate`` (or ``.simulate``) runs its module once, and reading data
+    # does not import the agents.
     if name in ("load_schema", "validate_file"):
         from . import validate
 
         return getattr(validate, name)
+    if name in ("simulate_study", "default_study"):
+        from . import simulate
+
+        return getattr(simulate, name)
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
@@ -43,12 +48,14 @@ __all__ = [
     "SUPPORTED_VERSIONS",
     "Study",
     "VERSION",
+    "default_study",
     "episode_files",
     "layout_from_json",
     "layout_to_json",
     "load_schema",
     "load_study",
     "read_episode",
+    "simulate_study",
     "state_from_json",
     "state_to_json",
     "validate_file",

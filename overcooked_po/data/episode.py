@@ -224,14 +224,16 @@ def _dumps(record: Mapping[str, Any], what: str) -> bytes:
 
 
 class EpisodeWriter:
-    """Writes one episode file (gzip-compressed when the path ends with ``.gz``).
+    """Writes one episode file (gzip-compressed when the path ends with ``.gz``, or as
+    ``compress`` says).
 
     The header and the snapshot at ``t = 0`` are written at once; then call :meth:`tick` once
     per tick with the joint action, the tick's events and the state after it, :meth:`sa` for
     situation-awareness answers, and :meth:`close` at the end (a ``with`` block closes it; an
     episode left unfinished is closed with reason ``interrupted``). Snapshots are written every
     ``snapshot_every`` ticks and after the last tick. An existing file is only replaced with
-    ``overwrite=True``.
+    ``overwrite=True``. ``created`` (ISO 8601) is the header's time (default: now); the gzip
+    stream carries no time, so equal inputs and ``created`` give byte-identical files.
     """
 
     def __init__(
@@ -247,6 +249,8 @@ class EpisodeWriter:
         snapshot_every: int = 50,
         meta: Mapping[str, Any] | None = None,
         overwrite: bool = False,
+        created: str | None = None,
+        compress: bool | None = None,
     ) -> None:
         if isinstance(snapshot_every, bool) or not isinstance(snapshot_every, int) \
                 or snapshot_every < 1:
@@ -271,15 +275,19 @@ class EpisodeWriter:
             "agents": {str(k): str(v) for k, v in (agents or {}).items()},
             "fps": layout.fps,
             "snapshot_every": snapshot_every,
-            "created": datetime.now(timezone.utc).isoformat(timespec="seconds"),
+            "created": created or datetime.now(timezone.utc).isoformat(timespec="seconds"),
             "meta": dict(meta or {}),
         }
         first = _dumps(header, "header") + self._state_line(initial_state)
         self.path.parent.mkdir(parents=True, exist_ok=True)
         mode = "wb" if overwrite else "xb"
+        if compress is None:
+            compress = self.path.suffix == ".gz"
         try:
-            self._file = gzip.open(self.path, mode) if self.path.suffix == ".gz" \
-                else open(self.path, mode)
+            self._raw = open(self.path, mode)
+            self._file = self._raw
+            if compress:
+                self._file = gzip.GzipFile(filename="", mode="wb", fileobj=self._raw, mtime=0)
         except FileExistsError:
             raise DataError("episode file exists already; choose another path or pass "
                             "overwrite=True", self.path) from None
@@ -386,6 +394,7 @@ class EpisodeWriter:
             self.end(reason, score)
         finally:
             self._file.close()
+            self._raw.close()
 
     def __enter__(self) -> EpisodeWriter:
         return self

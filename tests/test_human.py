@@ -1,0 +1,323 @@
+"""Simulated participants: parameters, population, belief limits, answers and play."""
+
+import math
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+import overcooked_po
+from agents import AStarRobot, make_policy
+from agents.human import HumanParams, HumanPopulation, SimulatedHuman
+from overcooked_po.belief import make_tracker
+from overcooked_po.core import STAY, OvercookedPOError, step
+from overcooked_po.layouts import load
+from overcooked_po.sa import ALL_QUERIES, NO_IDEA, answer
+from overcooked_po.visibility import make_observation, observe
+
+LAYOUT = load("RSMM3")
+
+
+def info(layout, state, agent=1, view="D4"):
+    seen = observe(layout, state, agent, view)
+    return {"symbolic": seen, "visible_mask": seen.mask, "agent_index": agent, "state": state,
+            "layout": layout, "events": []}
+
+
+def play(human, ticks, layout=LAYOUT, each_tick=None):
+    """A* robot (A0, every 5 ticks, on the truth) + ``human`` (A1); ``each_tick(t, state)``
+    runs before the tick's actions. Returns the A1 actions and A1's held kind per tick."""
+    robot = AStarRobot(act_every=5, plan_on="truth", seed=0)
+    state = layout.initial_state()
+    actions, held = [], []
+    for t in range(ticks):
+        if each_tick is not None:
+            each_tick(t, state)
+        joint = (robot.act(None, info(layout, state, 0, "O9")),
+                 human.act(None, info(layout, state)))
+        held.append(None if state.players[1].held is None else state.players[1].held.kind)
+        actions.append(joint[1])
+        state, _ = step(layout, state, joint)
+    return actions, held
+
+
+# -- parameters -------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("field, value, valid", [
+    ("policy", "robot", "('greedy', 'astar')"),
+    ("reaction_ticks", -1, "[0, 50]"),
+    ("reaction_ticks", 1.5, "[0, 50]"),
+    ("reaction_ticks", True, "[0, 50]"),
+    ("mistake_p", 1.5, "[0, 1]"),
+    ("p_miss", -0.1, "[0, 1]"),
+    ("attention_radius", 0.5, "[1, inf]"),
+    ("attend_every", 0, "[1, 1000]"),
+    ("half_life_s", 0, "(0, inf]"),
+    ("half_life_s", -3.0, "(0, inf]"),
+    ("unsure_below", math.nan, "[0, 1]"),
+    ("p_no_idea", 2, "[0, 1]"),
+    ("p_wrong", "0.1", "[0, 1]"),
+    ("definite_above", -1, "[0, 1]"),
+    ("rt_median_s", 0, "(0, 120]"),
+    ("rt_sigma", 3, "[0, 2]"),
+])
+def test_invalid_parameter_names_it_and_its_range(field, value, valid):
+    with pytest.raises(OvercookedPOError) as e:
+        HumanParams(**{field: value})
+    assert f"HumanParams.{field}={value!r}" in str(e.value)
+    assert valid in str(e.value)
+
+
+def test_invalid_view_and_unknown_parameters():
+    with pytest.raises(OvercookedPOError, match=r"HumanParams.view='Q3' is invalid: .*'D4'"):
+        HumanParams(view="Q3")
+    assert HumanParams(view="d4").view == "D4"
+    with pytest.raises(OvercookedPOError, match=r"unknown SimulatedHuman parameters \['bogus'\]"):
+        SimulatedHuman(bogus=1)
+    with pytest.raises(OvercookedPOError, match="p_wrong"):
+        SimulatedHuman(p_wrong=7)
+    with pytest.raises(OvercookedPOError, match=r"HumanPopulation.spread=-1"):
+        HumanPopulation(0, spread=-1)
+    with pytest.raises(OvercookedPOError, match="n=-1"):
+        HumanPopulation(0).sample(-1)
+    with pytest.raises(OvercookedPOError, match="unknown HumanParams fields"):
+        HumanParams.from_json({"p_wrong": 0.1, "speed": 3})
+
+
+def test_params_json_round_trip_keeps_infinities():
+    ideal = HumanParams.ideal()
+    assert ideal.to_json()["half_life_s"] == "inf"
+    assert HumanParams.from_json(ideal.to_json()) == ideal
+    typical = HumanParams()
+    assert HumanParams.from_json(typical.to_json()) == typical
+
+
+# -- population -------------------------------------------------------------------------------
+
+
+def test_population_is_deterministic_and_heterogeneous():
+    people = HumanPopulation(3).sample(30)
+    assert people == HumanPopulation(3).sample(30)
+    assert people[:5] == HumanPopulation(3).sample(5)
+    assert people != HumanPopulation(4).sample(30)
+    for name in ("reaction_ticks", "mistake_p", "p_miss", "attention_radius", "attend_every",
+                 "half_life_s", "p_no_idea", "p_wrong", "definite_above", "rt_median_s"):
+        values = [getattr(p, name) for p in people]
+        assert len(set(values)) >= 5, name
+    assert {p.policy for p in people} == {"greedy", "astar"}
+    assert all(p.view == "D4" for p in people)
+    assert all(p.view == "V3" for p in HumanPopulation(3, view="V3").sample(3))
+
+
+def test_population_skill_links_parameters():
+    """The latent skill makes good participants good at most things: the error parameters
+    are positively correlated across participants."""
+    people = HumanPopulation(0).sample(300)
+    wrong = np.array([p.p_wrong for p in people])
+    no_idea = np.array([p.p_no_idea for p in people])
+    forget = np.array([1 / p.half_life_s for p in people])
+    assert np.corrcoef(wrong, no_idea)[0, 1] > 0.3
+    assert np.corrcoef(wrong, forget)[0, 1] > 0.3
+
+
+# -- belief and answers -----------------------------------------------------------------------
+
+
+def test_zero_noise_participant_answers_like_lp_with_its_view():
+    layout = LAYOUT
+    human = SimulatedHuman(HumanParams.ideal(), seed=1)
+    reference = make_tracker("lp", layout)
+    start = reference.reset(observe(layout, layout.initial_state(), None, "full"))
+    checked = []
+
+    def compare(t, state):
+        obs = observe(layout, state, 1, "D4")
+        belief = reference.reset(obs, start) if t == 0 else reference.update(obs)
+        if t % 15:
+            return
+        human.perceive(info(layout, state))
+        for q in ALL_QUERIES:
+            option, seconds = human.answer_question(q)
+            assert option == answer(q, belief, 1).option, (t, q)
+            assert seconds > 0
+            checked.append(option)
+
+    play(human, layout.horizon, each_tick=compare)
+    assert len(checked) == len(ALL_QUERIES) * math.ceil(layout.horizon / 15)
+    assert not any(o.startswith("Likely") or o == NO_IDEA for o in checked)
+
+
+def blind(layout, state, t):
+    """An observation at tick ``t`` in which A1 sees no cell (only the always-known players)."""
+    seen = observe(layout, state, 1, "D4")
+    return {"symbolic": make_observation(layout, t, 1, "D4", seen.players, (),
+                                         np.zeros(layout.shape, bool)),
+            "agent_index": 1, "state": state, "layout": layout}
+
+
+@pytest.mark.parametrize("half_life_s, expect_no_idea", [(math.inf, False), (10.0, True)])
+def test_no_idea_when_memory_has_faded(half_life_s, expect_no_idea):
+    layout = LAYOUT
+    state = layout.initial_state()
+    params = replace(HumanParams.ideal(), half_life_s=half_life_s, p_no_idea=1.0)
+    human = SimulatedHuman(params, seed=0)
+    human.perceive(info(layout, state))
+    human.perceive(blind(layout, state, 300))  # 30 s later, having seen nothing since
+    for q in ALL_QUERIES:
+        option, _ = human.answer_question(q)
+        c = human.confidence(q)
+        if q.question_id == "agent_location" or q.variant == "you":
+            assert c == 1.0 and option != NO_IDEA  # always observed / its own activity
+        elif expect_no_idea:
+            assert c == pytest.approx(0.5 ** 3) and option == NO_IDEA, q
+        else:
+            assert c == 1.0 and option == answer(q, human.belief, 1).option
+
+
+def test_no_idea_rises_as_memory_decays():
+    layout = LAYOUT
+    counts = []
+    for half_life in (math.inf, 60.0, 15.0, 3.0):
+        params = replace(HumanParams.ideal(), half_life_s=half_life, p_no_idea=1.0)
+        human = SimulatedHuman(params, seed=0)
+        answers = []
+
+        def ask(t, state, human=human, answers=answers):
+            if t and t % 50 == 0:
+                human.perceive(info(layout, state))
+                answers.extend(human.answer_question(q)[0] for q in ALL_QUERIES)
+
+        play(human, 600, each_tick=ask)
+        counts.append(answers.count(NO_IDEA))
+    assert counts[0] == 0
+    assert counts == sorted(counts) and counts[-1] > counts[1]
+
+
+def test_availability_is_likely_when_unsure():
+    layout = LAYOUT
+    state = layout.initial_state()
+    params = replace(HumanParams.ideal(), half_life_s=20.0, definite_above=0.8)
+    onion = ("ingredient_available", "onion")
+    human = SimulatedHuman(params, seed=0)
+    human.perceive(info(layout, state))
+    assert human.answer_question(onion)[0] == "Definite YES"
+    human.perceive(blind(layout, state, 100))  # 10 s unseen: confidence 0.71
+    answers = {human.answer_question(onion)[0] for _ in range(40)}
+    assert answers <= {"Likely YES", "Likely NO"} and "Likely YES" in answers
+
+
+def test_response_noise_picks_wrong_neighbouring_options():
+    layout = LAYOUT
+    state = layout.initial_state()
+    human = SimulatedHuman(replace(HumanParams.ideal(), p_wrong=1.0), seed=0)
+    human.perceive(info(layout, state))
+    for q in ALL_QUERIES:
+        right = answer(q, human.belief, 1)
+        option, _ = human.answer_question(q)
+        assert option in q.options and option != NO_IDEA
+        if q.question_id != "ingredient_location":
+            assert option != right.option, q
+
+
+def test_missed_objects_and_inattention_leave_the_belief_behind():
+    layout = LAYOUT
+    state = layout.initial_state()
+    seen = observe(layout, state, 1, "D4")
+    me = state.players[1].position
+    far = max(seen.objects,
+              key=lambda o: (o.position[0] - me[0]) ** 2 + (o.position[1] - me[1]) ** 2)
+    gone = state.copy()
+    del gone.objects[far.position]
+    gone.timestep = 1
+
+    def believes_far(params):
+        human = SimulatedHuman(params, seed=0)
+        human.perceive(info(layout, state))
+        human.perceive(info(layout, gone))
+        return any(o.position == far.position for o in human.belief.existing())
+
+    ideal = HumanParams.ideal()
+    assert not believes_far(ideal)
+    assert believes_far(replace(ideal, attention_radius=1.0, attend_every=1000))
+    assert not believes_far(replace(ideal, attention_radius=1.0, attend_every=1))
+
+    blind_eye = SimulatedHuman(replace(ideal, p_miss=1.0), seed=0)
+    blind_eye.perceive(info(layout, state))
+    blind_eye.perceive(info(layout, gone))
+    mask = observe(layout, gone, 1, "D4").mask
+    assert not [o for o in blind_eye.belief.existing()
+                if o.holder is None and mask[o.position[1], o.position[0]]]
+
+
+def test_answer_before_perceiving_is_an_error():
+    with pytest.raises(OvercookedPOError, match="perceive"):
+        SimulatedHuman().answer_question(("agent_location", "you"))
+
+
+# -- play ---------------------------------------------------------------------------------------
+
+
+def test_reaction_delay_stays_after_hands_change():
+    params = replace(HumanParams.ideal(), reaction_ticks=4)
+    actions, held = play(SimulatedHuman(params, seed=0), 400)
+    changes = [t for t in range(1, len(held)) if held[t] != held[t - 1]]
+    assert len(changes) >= 2
+    for t in changes:
+        assert actions[t:t + 4] == [STAY] * 4
+
+
+def test_mistakes_are_random_actions():
+    actions, _ = play(SimulatedHuman(replace(HumanParams.ideal(), mistake_p=1.0), seed=0), 300)
+    counts = np.bincount(actions, minlength=6)
+    assert counts.min() > 20
+
+
+@pytest.mark.parametrize("policy", ["greedy", "astar"])
+def test_typical_participant_helps_deliver_soups(policy):
+    robot = AStarRobot(act_every=5, plan_on="truth", seed=0)
+    human = SimulatedHuman(policy=policy, seed=2)
+    state = LAYOUT.initial_state()
+    delivered = {0: 0, 1: 0}
+    for _ in range(LAYOUT.horizon):
+        joint = (robot.act(None, info(LAYOUT, state, 0, "O9")),
+                 human.act(None, info(LAYOUT, state)))
+        state, events = step(LAYOUT, state, joint)
+        for e in events:
+            if e.kind == "delivered":
+                delivered[e.agent] += 1
+    assert delivered[1] >= 1 and sum(delivered.values()) >= 3
+
+
+def test_plays_in_the_parallel_env_and_loads_by_path():
+    env = overcooked_po.parallel_env(layout="RSMM3", views={"agent_0": "O9", "agent_1": "D4"},
+                                     horizon=60)
+    _, infos = env.reset(seed=0)
+    human = make_policy("agents.human:SimulatedHuman", seed=0)
+    robot = AStarRobot(act_every=5, plan_on="truth")
+    for _ in range(60):
+        actions = {"agent_0": robot.act(None, infos["agent_0"]),
+                   "agent_1": human.act(None, infos["agent_1"])}
+        _, _, terms, truncs, infos = env.step(actions)
+        if any(truncs.values()) or any(terms.values()):
+            break
+    assert human.belief.timestep == 59
+
+
+@pytest.mark.parametrize("name", ["cramped_room", "forced_coordination"])
+def test_answers_every_question_in_kitchens_with_dispensers(name):
+    layout = load(name)
+    human = SimulatedHuman(seed=0)
+    answered = []
+
+    def ask(t, state):
+        if t % 40 == 0:
+            human.perceive(info(layout, state))
+            for q in ALL_QUERIES:
+                option, _ = human.answer_question(q)
+                assert option in q.options
+                assert 0 <= human.confidence(q) <= 1
+                answered.append(option)
+
+    play(human, 200, layout=layout, each_tick=ask)
+    assert len(answered) == 5 * len(ALL_QUERIES)
