@@ -1,0 +1,6 @@
+"""Benchmark belief models over robot view conditions: ``python evaluate.py --help``."""
+
+from overcooked_po.evaluation.cli import main
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,269 @@
+"""Belief answerers ("models") that the evaluation benchmarks.
+
+A model answers a situation-awareness question from the ``pred`` belief (the robot's estimate of
+the participant's belief). It names the tracker that builds that belief and how it answers:
+
+    class MyModel:
+        name = "my-model"            # how the model is labelled in the CSV, tables and figures
+        tracker = "lp"               # "lp", "paper-lp", or a factory f(layout) -> Tracker
+
+        def answer(self, query, belief, respondent):
+            '''One of query.options, or None (no answer, scored 0).'''
+            ...
+
+``query`` is an :class:`overcooked_po.sa.Query`, ``belief`` the ``pred``
+:class:`overcooked_po.belief.Belief` at the question's tick (read it, do not keep it: it is
+updated in place) and ``respondent`` the agent index of the person asked (1, the human A1).
+A model may also define ``answer_many(items) -> list`` for a batch of ``(query, belief,
+respondent)`` triples (the LLM model batches its requests this way); the beliefs given to
+``answer_many`` are snapshots it may keep. The class is built with no arguments in every
+worker process, so it must be importable there: ``evaluate.py --models lp,mypackage.mod:MyModel``
+(or ``path/to/file.py:MyModel``).
+
+Built in: ``paper-lp`` (the paper's B^LP: the paper-faithful tracker and the LP rules), ``lp``
+(the improved tracker and the LP rules) and ``llm`` (B^LP+LLM: the improved tracker's ``pred``
+put to a language model, see :mod:`overcooked_po.sa.llm`).
+
+Scoring a model's option against a participant's (:func:`option_score`): neither side carries
+the fine-grained fact behind it, so each option stands for the fact it names. Locations score
+0.5 for the same side and 0.5 for the same row ("Center or In-Between" and "Center-ish" are
+center-center; for ``ingredient_location`` the side is the whole point), every other question
+scores 1 for the same option after binning ("Likely" and "Definite" merged), and "No idea" or
+no answer scores 0. Every model is scored this way, so models compare on equal terms.
+"""
+
+from __future__ import annotations
+
+import importlib
+import importlib.util
+import sys
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Protocol, runtime_checkable
+
+from ..belief import Belief, Tracker, tracker_names
+from ..core.errors import QuestionError, RegistryError
+from ..core.layout import Layout
+from ..sa import NO_IDEA, Query, answer
+
+__all__ = [
+    "BUILTIN_MODELS",
+    "BeliefModel",
+    "LLMModel",
+    "LLMSettings",
+    "LPModel",
+    "check_option",
+    "load_model",
+    "option_score",
+    "tracker_key",
+]
+
+#: The built-in model names.
+BUILTIN_MODELS = ("paper-lp", "lp", "llm")
+
+
+@runtime_checkable
+class BeliefModel(Protocol):
+    """What a belief answerer offers (see the module docstring)."""
+
+    name: str
+    tracker: str | Callable[[Layout], Tracker]
+
+    def answer(self, query: Query, belief: Belief, respondent: int) -> str | None: ...
+
+
+class LPModel:
+    """A tracker's ``pred`` belief answered by the LP rules (RULES §5)."""
+
+    def __init__(self, name: str, tracker: str) -> None:
+        self.name = name
+        self.tracker = tracker
+
+    def answer(self, query: Query, belief: Belief, respondent: int) -> str:
+        """The LP rules' option."""
+        return answer(query, belief, respondent).option
+
+    def __repr__(self) -> str:
+        return f"LPModel({self.name!r}, tracker={self.tracker!r})"
+
+
+@dataclass(frozen=True)
+class LLMSettings:
+    """How the ``llm`` model reaches its server: ``model`` and ``base_url`` (None: the
+    environment's, see :class:`overcooked_po.sa.llm_backends.OpenAIChat`), the response
+    ``cache`` file, ``cache_only`` mode, and the prompt ``serializer`` (lines / json)."""
+
+    model: str | None = None
+    base_url: str | None = None
+    cache: str | None = None
+    cache_only: bool = False
+    serializer: str = "lines"
+
+    def backend(self) -> Any:
+        """A new :class:`OpenAIChat` (contacts no server)."""
+        from ..sa.llm_backends import OpenAIChat
+
+        return OpenAIChat(self.model, self.base_url)
+
+
+class LLMModel:
+    """B^LP+LLM: the improved tracker's ``pred`` belief put to a language model.
+
+    Every :class:`~overcooked_po.sa.llm.LLMAnswer` is kept in ``records`` (for token usage
+    and latency); :meth:`take_records` hands them over and clears the list.
+    """
+
+    name = "llm"
+    tracker = "lp"
+
+    def __init__(self, settings: LLMSettings) -> None:
+        from ..sa.llm import LLMAnswerer
+        from ..sa.llm_backends import ResponseCache
+
+        self.settings = settings
+        cache = None if settings.cache is None else ResponseCache(settings.cache,
+                                                                  settings.cache_only)
+        self.answerer = LLMAnswerer(settings.backend(), cache, settings.serializer)
+        self.records: list = []
+
+    def answer(self, query: Query, belief: Belief, respondent: int) -> str | None:
+        """The option the language model picks (None when its reply names none)."""
+        return self.answer_many([(query, belief, respondent)])[0]
+
+    def answer_many(self, items: Sequence[tuple[Query, Belief, int]]) -> list[str | None]:
+        """Options for many ``(query, belief, respondent)`` triples, sent concurrently."""
+        answers = self.answerer.answer_many(items)
+        self.records.extend(answers)
+        return [a.option for a in answers]
+
+    def take_records(self) -> list:
+        """The LLM answers since the last call."""
+        out, self.records = self.records, []
+        return out
+
+
+def tracker_key(model: Any) -> str:
+    """The label of the tracker a model uses: its name, or for a factory the factory's
+    ``name`` attribute, else ``"<model name>-tracker"``. Models with the same key share
+    beliefs."""
+    t = model.tracker
+    if isinstance(t, str):
+        return t
+    return str(getattr(t, "name", None) or f"{model.name}-tracker")
+
+
+def _import_spec(spec: str) -> Any:
+    """The object that ``module:Name`` or ``path/to/file.py:Name`` names."""
+    where, _, attr = spec.rpartition(":")
+    if not where or not attr:
+        raise RegistryError(_unknown(spec))
+    try:
+        if where.endswith(".py"):
+            path = Path(where).resolve()
+            if not path.is_file():
+                raise RegistryError(f"model {spec!r}: no such file {str(path)!r}")
+            name = f"_overcooked_po_model_{path.stem}"
+            module = sys.modules.get(name)
+            if module is None:
+                loader = importlib.util.spec_from_file_location(name, path)
+                module = importlib.util.module_from_spec(loader)
+                sys.modules[name] = module
+                loader.loader.exec_module(module)
+        else:
+            if "" not in sys.path and str(Path.cwd()) not in sys.path:
+                sys.path.insert(0, str(Path.cwd()))
+            module = importlib.import_module(where)
+    except RegistryError:
+        raise
+    except Exception as e:
+        raise RegistryError(f"model {spec!r}: cannot import {where!r}: "
+                            f"{type(e).__name__}: {e}") from None
+    try:
+        return getattr(module, attr)
+    except AttributeError:
+        raise RegistryError(f"model {spec!r}: module {where!r} has no {attr!r}") from None
+
+
+def _unknown(spec: str) -> str:
+    return (f"unknown model {spec!r}; known models: {', '.join(BUILTIN_MODELS)}, or a class "
+            "given as 'module:Class' or 'path/to/file.py:Class'")
+
+
+def load_model(spec: str, llm: LLMSettings | None = None) -> Any:
+    """A model from its spec: a built-in name (``paper-lp``, ``lp``, ``llm``) or a class as
+    ``module:Class`` / ``path/to/file.py:Class``, built with no arguments.
+
+    Raises :class:`RegistryError` for an unknown name, a class that does not import, or an
+    object without ``name``, ``tracker`` and ``answer``.
+    """
+    if spec in ("paper-lp", "lp"):
+        return LPModel(spec, spec)
+    if spec == "llm":
+        return LLMModel(llm or LLMSettings())
+    if ":" not in spec:
+        raise RegistryError(_unknown(spec))
+    cls = _import_spec(spec)
+    try:
+        model = cls() if isinstance(cls, type) else cls
+    except Exception as e:
+        raise RegistryError(f"model {spec!r}: {getattr(cls, '__name__', cls)}() failed: "
+                            f"{type(e).__name__}: {e}") from None
+    missing = [m for m in ("name", "tracker") if not hasattr(model, m)]
+    if not callable(getattr(model, "answer", None)):
+        missing.append("answer(query, belief, respondent)")
+    if missing:
+        raise RegistryError(f"model {spec!r} lacks {', '.join(missing)}; a model needs a "
+                            "'name', a 'tracker' (a tracker name or factory) and "
+                            "'answer(query, belief, respondent) -> option'")
+    if not isinstance(model.name, str) or not model.name:
+        raise RegistryError(f"model {spec!r}: name {model.name!r} must be a non-empty string")
+    if isinstance(model.tracker, str):
+        if model.tracker not in tracker_names():
+            raise RegistryError(f"model {spec!r}: unknown tracker {model.tracker!r}; known "
+                                f"trackers: {', '.join(tracker_names())}, or a factory "
+                                "f(layout) -> Tracker")
+    elif not callable(model.tracker):
+        raise RegistryError(f"model {spec!r}: tracker {model.tracker!r} is neither a tracker "
+                            "name nor a factory f(layout) -> Tracker")
+    return model
+
+
+# -- scoring an option against an option ---------------------------------------------------
+
+_AGENT_PLACES = {
+    "Top Left": ("left", "top"),
+    "Top Right": ("right", "top"),
+    "Bottom Left": ("left", "bottom"),
+    "Bottom Right": ("right", "bottom"),
+    "Center or In-Between": ("center", "center"),
+}
+
+
+def option_score(query: Query, option: str | None, reference: str | None) -> float:
+    """Score two options of ``query`` against each other in [0, 1] (see the module docstring);
+    symmetric. None (no answer) and "No idea" score 0; an option the query does not offer
+    raises QuestionError."""
+    if option is None or reference is None:
+        return 0.0
+    query.check_option(option)
+    query.check_option(reference)
+    if NO_IDEA in (option, reference):
+        return 0.0
+    qid = query.question_id
+    if qid == "agent_location":
+        (h1, v1), (h2, v2) = _AGENT_PLACES[option], _AGENT_PLACES[reference]
+        return 0.5 * (h1 == h2) + 0.5 * (v1 == v2)
+    if qid == "ingredient_available":
+        return float(option.split()[-1] == reference.split()[-1])
+    return float(option == reference)
+
+
+def check_option(query: Query, option: Any) -> str | None:
+    """``option`` if it is None or one of the query's options, else QuestionError."""
+    if option is None:
+        return None
+    if not isinstance(option, str):
+        raise QuestionError(f"a model answered {option!r} to {query.question_id!r}; expected "
+                            f"one of {list(query.options)} or None")
+    return query.check_option(option)

@@ -1,0 +1,461 @@
+"""Figures (PNG, matplotlib's Agg backend), ``report.md`` and the terminal summary of a sweep.
+
+Figures written to the output folder:
+
+* ``participants_vs_true.png``: participants' scores against the truth per layout (box plot
+  with one dot per participant);
+* ``pred_vs_participants.png``: ``pred`` against the participants per layout, per tracker, at
+  the full view;
+* ``views.png``: scores across robot views with 95 % intervals: robot vs truth, pred vs
+  participants (per tracker) and each model vs participants;
+* ``models.png``: model-vs-model bars per robot view;
+* ``confusion_<source>.png``: per question category, the participants' options against the
+  truth's or a model's (at the full view), as heatmaps of counts.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..sa import QUESTIONS
+from .stats import PAPER, Stat, Summary, TTest, category_options
+
+__all__ = ["FIGURES", "headline", "terminal_summary", "write_figures", "write_report"]
+
+#: The figures every report has (confusion tables come one per source on top).
+FIGURES = ("participants_vs_true.png", "pred_vs_participants.png", "views.png", "models.png")
+
+
+def _f(x: float, digits: int = 3) -> str:
+    return "n/a" if x is None or math.isnan(x) else f"{x:.{digits}f}"
+
+
+def _p(x: float) -> str:
+    if math.isnan(x):
+        return "n/a"
+    return "<0.001" if x < 0.001 else f"{x:.3f}"
+
+
+def _ci(s: Stat) -> str:
+    if math.isnan(s.mean):
+        return "n/a"
+    return f"{s.mean:.3f} [{s.lo:.3f}, {s.hi:.3f}]"
+
+
+def _slug(name: str) -> str:
+    return re.sub(r"[^A-Za-z0-9_.-]+", "_", name)
+
+
+# -- figures ----------------------------------------------------------------------------------
+
+
+def _plt():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def _boxes(ax, groups: Sequence[Sequence[float]], positions: Sequence[float], width: float,
+           color: str, seed: int) -> None:
+    data = [list(g) if len(g) else [math.nan] for g in groups]
+    ax.boxplot(data, positions=positions, widths=width, patch_artist=True, showfliers=False,
+               boxprops={"facecolor": color, "alpha": 0.35}, medianprops={"color": "black"})
+    rng = np.random.default_rng(seed)
+    for x, g in zip(positions, groups, strict=True):
+        if len(g):
+            ax.scatter(x + rng.uniform(-width / 4, width / 4, len(g)), g, s=10, color=color,
+                       zorder=3)
+
+
+_COLORS = ("tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple", "tab:brown",
+           "tab:pink", "tab:olive")
+
+
+def write_figures(s: Summary, out: str | Path) -> list[Path]:
+    """Write the figures (see the module docstring) into ``out``; their paths."""
+    plt = _plt()
+    out = Path(out)
+    paths = []
+
+    def save(fig, name: str) -> None:
+        fig.tight_layout()
+        path = out / name
+        fig.savefig(path, dpi=110)
+        plt.close(fig)
+        paths.append(path)
+
+    x = np.arange(len(s.layouts))
+    fig, ax = plt.subplots(figsize=(1.6 * len(s.layouts) + 2, 3.6))
+    _boxes(ax, [s.round_scores("participant_vs_true", lay) for lay in s.layouts], x, 0.5,
+           _COLORS[0], s.seed)
+    ax.set_xticks(x, s.layouts)
+    ax.set_ylim(-0.05, 1.05)
+    ax.set_ylabel("mean SA score per participant")
+    ax.set_title("Participants vs truth")
+    save(fig, FIGURES[0])
+
+    fig, ax = plt.subplots(figsize=(1.6 * len(s.layouts) + 2, 3.6))
+    n = max(len(s.trackers), 1)
+    width = 0.8 / n
+    for k, t in enumerate(s.trackers):
+        pos = x - 0.4 + width * (k + 0.5)
+        _boxes(ax, [s.round_scores("pred_vs_participant", lay, s.reference, t)
+                    for lay in s.layouts], pos, width * 0.9, _COLORS[k % len(_COLORS)],
+               s.seed + k)
+        ax.plot([], [], color=_COLORS[k % len(_COLORS)], lw=6, alpha=0.5, label=t)
+    ax.set_xticks(x, s.layouts)
+    ax.set_ylim(-0.05, 1.05)
+    ax.set_ylabel("mean SA score per participant")
+    ax.set_title(f"pred vs participants (robot view {s.reference})")
+    if s.trackers:
+        ax.legend(title="tracker", fontsize=8)
+    save(fig, FIGURES[1])
+
+    xv = np.arange(len(s.views))
+    panels = [("robot vs truth", [(t, s.stats_over("robot_vs_true", t)) for t in s.trackers]),
+              ("pred vs participants",
+               [(t, s.stats_over("pred_vs_participant", t)) for t in s.trackers]),
+              ("model vs participants",
+               [(m, [s.model_stat(v, m) for v in s.views]) for m in s.models])]
+    fig, axes = plt.subplots(1, 3, figsize=(max(10.0, 4.5 + 0.9 * len(s.views)), 4.2),
+                             sharey=True)
+    for ax, (title, lines) in zip(axes, panels, strict=True):
+        for k, (label, stats) in enumerate(lines):
+            mean = np.array([st.mean for st in stats])
+            err = np.array([[st.mean - st.lo for st in stats], [st.hi - st.mean for st in stats]])
+            ax.errorbar(xv + 0.08 * (k - (len(lines) - 1) / 2), mean, yerr=err, marker="o",
+                        ms=4, capsize=3, label=label, color=_COLORS[k % len(_COLORS)])
+        ax.set_xticks(xv, s.views, rotation=60, fontsize=8)
+        ax.set_title(title)
+        ax.set_ylim(0, 1.05)
+        ax.grid(alpha=0.3)
+        if lines:
+            ax.legend(fontsize=8)
+    axes[0].set_ylabel("mean SA score (95% CI over participants)")
+    save(fig, FIGURES[2])
+
+    fig, ax = plt.subplots(figsize=(max(6.0, 2 + 0.35 * len(s.views) * max(len(s.models), 1)),
+                                    4.0))
+    width = 0.8 / max(len(s.models), 1)
+    for k, m in enumerate(s.models):
+        stats = [s.model_stat(v, m) for v in s.views]
+        mean = np.array([st.mean for st in stats])
+        err = np.array([[st.mean - st.lo for st in stats], [st.hi - st.mean for st in stats]])
+        ax.bar(xv - 0.4 + width * (k + 0.5), mean, width * 0.95, yerr=err, capsize=2, label=m,
+               color=_COLORS[k % len(_COLORS)])
+    ax.set_xticks(xv, s.views, rotation=60, fontsize=8)
+    ax.set_ylim(0, 1.05)
+    ax.set_ylabel("model vs participants (95% CI)")
+    ax.set_title("Models per robot view")
+    if s.models:
+        ax.legend(fontsize=8)
+    save(fig, FIGURES[3])
+
+    for source in ["true", *s.models]:
+        categories = [q.id for q in QUESTIONS if (source, q.id) in s.confusion]
+        if not categories:
+            continue
+        cols = min(4, len(categories))
+        rows = math.ceil(len(categories) / cols)
+        fig, axes = plt.subplots(rows, cols, figsize=(4.2 * cols, 3.9 * rows), squeeze=False)
+        for ax in axes.flat[len(categories):]:
+            ax.axis("off")
+        for ax, qid in zip(axes.flat, categories, strict=False):
+            labels, matrix = confusion_matrix(s, source, qid)
+            ax.imshow(matrix, cmap="Blues")
+            for (i, j), c in np.ndenumerate(matrix):
+                if c:
+                    ax.text(j, i, str(c), ha="center", va="center", fontsize=7,
+                            color="white" if c > matrix.max() / 2 else "black")
+            ax.set_xticks(range(len(labels)), [_short(lab) for lab in labels], rotation=60,
+                          fontsize=6)
+            ax.set_yticks(range(len(labels)), [_short(lab) for lab in labels], fontsize=6)
+            ax.set_title(qid, fontsize=9)
+            ax.set_ylabel("participant", fontsize=7)
+            ax.set_xlabel(source if source == "true" else f"{source} ({s.reference})",
+                          fontsize=7)
+        save(fig, f"confusion_{_slug(source)}.png")
+    return paths
+
+
+def _short(label: str, n: int = 16) -> str:
+    return label if len(label) <= n else label[:n - 1] + "."
+
+
+def confusion_matrix(s: Summary, source: str, question_id: str) -> tuple[list[str], np.ndarray]:
+    """The option labels and the counts matrix [participant option, source option]."""
+    counts = s.confusion.get((source, question_id), {})
+    labels = category_options(question_id)
+    extra = sorted({o for pair in counts for o in pair} - set(labels))
+    labels += extra
+    index = {o: i for i, o in enumerate(labels)}
+    m = np.zeros((len(labels), len(labels)), dtype=int)
+    for (a, b), c in counts.items():
+        m[index[a], index[b]] = c
+    return labels, m
+
+
+# -- text ------------------------------------------------------------------------------------
+
+
+def _table(header: Sequence[str], rows: Sequence[Sequence[Any]]) -> list[str]:
+    out = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    out += ["| " + " | ".join(str(c) for c in r) + " |" for r in rows]
+    return out
+
+
+def _plain(header: Sequence[str], rows: Sequence[Sequence[Any]]) -> list[str]:
+    cells = [list(map(str, header))] + [[str(c) for c in r] for r in rows]
+    widths = [max(len(r[i]) for r in cells) for i in range(len(header))]
+    return ["  ".join(c.ljust(w) for c, w in zip(r, widths, strict=True)).rstrip()
+            for r in cells]
+
+
+def view_table(s: Summary) -> tuple[list[str], list[list[str]]]:
+    """Per robot view: robot vs truth and pred vs participants per tracker, then each model."""
+    header = ["view"] + [f"robot~true {t}" for t in s.trackers] + \
+        [f"pred~part. {t}" for t in s.trackers] + [f"{m}~part." for m in s.models]
+    rows = []
+    for v in s.views:
+        rows.append([v] + [_f(s.stat("robot_vs_true", v, t).mean) for t in s.trackers]
+                    + [_f(s.stat("pred_vs_participant", v, t).mean) for t in s.trackers]
+                    + [_f(s.model_stat(v, m).mean) for m in s.models])
+    return header, rows
+
+
+def _test_rows(tests: Sequence[tuple[str, TTest]]) -> list[list[str]]:
+    return [[label, t.a, t.b, _f(t.mean_a), _f(t.mean_b), _f(t.t, 2), _p(t.p),
+             f"{t.n_a}/{t.n_b}"] for label, t in tests]
+
+
+_TEST_HEADER = ["condition", "a", "b", "mean a", "mean b", "t", "p", "n a/b"]
+
+
+def headline(s: Summary) -> list[str]:
+    """The headline numbers, one sentence each."""
+    ref = s.reference
+    lines = []
+    pt = s.stat("participant_vs_true")
+    lines.append(f"Participants vs truth: {_ci(pt)} over {pt.n} participants "
+                 f"({s.n_answers} SA answers).")
+    for t in s.trackers:
+        st = s.stat("pred_vs_participant", ref, t)
+        lines.append(f"pred ({t}) vs participants at {ref}: {_ci(st)}.")
+    for t in s.trackers:
+        tests = [x for label, x in s.view_tests if label == f"pred ({t}) vs participant"]
+        if tests:
+            low = min(tests, key=lambda x: x.p if not math.isnan(x.p) else 2)
+            n_sig = sum(x.significant for x in tests)
+            lines.append(f"pred ({t}): {n_sig} of {len(tests)} reduced views differ from {ref} "
+                         f"at p < 0.05 (smallest p = {_p(low.p)} at {low.b}).")
+    for m in s.models:
+        st = s.model_stat(ref, m)
+        lines.append(f"model {m} vs participants at {ref}: {_ci(st)}.")
+    return lines
+
+
+def terminal_summary(s: Summary, problems: Sequence[Any] = (), usage: dict | None = None,
+                     timing: str = "") -> str:
+    """The plain-text summary printed at the end of a run."""
+    out = ["", "== Participants vs truth, per layout (mean of per-participant scores) =="]
+    out += _plain(["layout", "mean", "median", "n"], [
+        [lay, _f(_mean(v := s.round_scores("participant_vs_true", lay))),
+         _f(_median(v)), len(v)] for lay in s.layouts])
+    out += ["", f"== Scores per robot view (full view: {s.reference}) =="]
+    header, rows = view_table(s)
+    out += _plain(header, rows)
+    if s.view_tests:
+        out += ["", f"== t-tests: {s.reference} vs each reduced view =="]
+        out += _plain(_TEST_HEADER, _test_rows(s.view_tests))
+    if s.model_tests:
+        out += ["", "== t-tests between models, per view =="]
+        out += _plain(_TEST_HEADER, _test_rows(s.model_tests))
+    if usage:
+        out += ["", "== LLM usage =="]
+        for model, u in usage.items():
+            out.append(f"{model}: {_usage_text(u)}")
+    out += ["", "== Headline =="] + headline(s)
+    if timing:
+        out += ["", timing]
+    if problems:
+        out += ["", f"== {len(problems)} problem(s) =="] + [str(p) for p in problems]
+    return "\n".join(out)
+
+
+def _mean(v: Sequence[float]) -> float:
+    return float(np.mean(v)) if len(v) else math.nan
+
+
+def _median(v: Sequence[float]) -> float:
+    return float(np.median(v)) if len(v) else math.nan
+
+
+def _usage_text(u: dict[str, float]) -> str:
+    return (f"{int(u.get('answers', 0))} answers ({int(u.get('unparseable', 0))} unparseable, "
+            f"{int(u.get('cached', 0))} from the cache); {int(u.get('prompt_tokens', 0))} "
+            f"prompt + {int(u.get('completion_tokens', 0))} completion tokens "
+            f"({int(u.get('paid_prompt_tokens', 0))} + "
+            f"{int(u.get('paid_completion_tokens', 0))} sent this run); "
+            f"{u.get('latency_s', 0):.1f} s summed request latency")
+
+
+def write_report(s: Summary, out: str | Path, figures: Sequence[Path], *,
+                 study: str, settings: dict[str, Any], problems: Sequence[Any] = (),
+                 usage: dict | None = None, timing: str = "") -> Path:
+    """Write ``report.md`` into ``out`` (figures embedded by relative path); its path."""
+    out = Path(out)
+    ref = s.reference
+    L = [f"# Belief-model evaluation on `{study}`", ""]
+    L += [f"{len(s.participants)} participants, {len(s.layouts)} layouts "
+          f"({', '.join(s.layouts)}), {s.n_answers} scored SA answers. Robot views: "
+          f"{', '.join(s.views)}; user view {settings.get('user_view')}; trackers: "
+          f"{', '.join(s.trackers)}; models: {', '.join(s.models)}. The full-view condition is "
+          f"**{ref}**.", ""]
+    L += ["Every mean is over participants (each participant's mean over their answers in "
+          "that condition); brackets are 95 % bootstrap intervals (seed "
+          f"{s.seed}); t-tests are two-sample (`scipy.stats.ttest_ind`) on per-participant "
+          "scores. `pred` vs participants scores the participant's option against the fact "
+          "behind `pred`'s LP answer (RULES §5); models are scored option against option "
+          "(see `overcooked_po.evaluation.models.option_score`), so every model is graded the "
+          "same way.", ""]
+    L += ["## Headline", ""] + [f"- {line}" for line in headline(s)] + [""]
+
+    L += ["## Participants vs truth", ""]
+    medians = {lay: _median(s.round_scores("participant_vs_true", lay)) for lay in s.layouts}
+    L += _table(["layout", "mean", "median", "min", "max", "n"], [
+        [lay, _f(_mean(v)), _f(medians[lay]), _f(min(v) if v else math.nan),
+         _f(max(v) if v else math.nan), len(v)]
+        for lay in s.layouts for v in [s.round_scores("participant_vs_true", lay)]])
+    L += ["", f"![participants vs truth]({FIGURES[0]})", ""]
+    known = [m for m in medians.values() if not math.isnan(m)]
+    if known:
+        easiest = max(medians, key=lambda k: -1 if math.isnan(medians[k]) else medians[k])
+        L += [f"The paper saw broad distributions with similar medians, the third graded layout "
+              f"looking easier. Here the medians range from {_f(min(known))} to "
+              f"{_f(max(known))}, highest on {easiest}.", ""]
+
+    L += ["## H1: does a full-view LP model agree with the participants?", ""]
+    lo, hi = PAPER["lp_full_vs_users"]
+    for t in s.trackers:
+        st = s.stat("pred_vs_participant", ref, t)
+        where = "inside" if lo <= st.mean <= hi else "outside"
+        L.append(f"- `pred` ({t}) at {ref} vs participants: {_ci(st)}, {where} the paper's "
+                 f"B^LP range of {lo:.0%}-{hi:.0%}.")
+        L.append(f"  `pred` vs truth at {ref}: {_ci(s.stat('pred_vs_true', ref, t))}; "
+                 f"participants vs truth: {_ci(s.stat('participant_vs_true'))}.")
+    L += ["", f"![pred vs participants]({FIGURES[1]})", ""]
+    L += _histogram(s)
+
+    L += ["## H2: does agreement drop with the robot's view?", ""]
+    header, rows = view_table(s)
+    L += _table(header, rows) + ["", f"![scores across views]({FIGURES[2]})", ""]
+    for t in s.trackers:
+        for cmp, what in (("robot_vs_true", "`robot` vs truth"),
+                          ("pred_vs_participant", "`pred` vs participants")):
+            means = {v: s.stat(cmp, v, t).mean for v in s.views}
+            known = {v: m for v, m in means.items() if not math.isnan(m)}
+            if not known:
+                continue
+            lo_v, hi_v = min(known, key=known.get), max(known, key=known.get)
+            spread = known[hi_v] - known[lo_v]
+            L.append(f"- {what} ({t}): " + (
+                f"the same at every robot view ({_f(known[hi_v])})" if spread < 1e-9 else
+                f"from {_f(known[lo_v])} ({lo_v}) to {_f(known[hi_v])} ({hi_v})") + ".")
+    L.append("")
+    if s.view_tests:
+        L += [f"Two-sample t-tests, {ref} against each reduced view:", ""]
+        L += _table(_TEST_HEADER, _test_rows(s.view_tests)) + [""]
+        for t in s.trackers:
+            tests = [x for label, x in s.view_tests if label == f"pred ({t}) vs participant"]
+            below = [x.b for x in tests if not math.isnan(x.p) and x.p <= PAPER["view_drop_p"]]
+            L.append(f"- `pred` ({t}): p <= {PAPER['view_drop_p']} for "
+                     f"{len(below)} of {len(tests)} reduced views"
+                     f"{' (' + ', '.join(below) + ')' if below else ''}; the paper found no "
+                     f"significant drop from full to low view (p > {PAPER['view_drop_p']}).")
+        L.append("")
+
+    if len(s.trackers) > 1 or len(s.models) > 1:
+        L += ["## Models compared", ""]
+        if s.tracker_tests:
+            L += ["`pred` vs participants, tracker against tracker, per view:", ""]
+            L += _table(["view", "a", "b", "mean a", "mean b", "t", "p", "n a/b"],
+                        [r for r in _test_rows(s.tracker_tests)]) + [""]
+            L += _tracker_verdict(s)
+        if s.model_tests:
+            L += ["Model against model (option vs participant's option), per view:", ""]
+            L += _table(["view", "a", "b", "mean a", "mean b", "t", "p", "n a/b"],
+                        _test_rows(s.model_tests)) + [""]
+        L += [f"![models per view]({FIGURES[3]})", ""]
+
+    llm = [m for m in s.models if m == "llm"]
+    if llm:
+        L += ["## B^LP+LLM", ""]
+        for v, anchor in (("O9", PAPER["llm_o9"]), ("O4", PAPER["llm_o4"])):
+            if v in s.views:
+                st = s.model_stat(v, "llm")
+                L.append(f"- llm at {v}: {_ci(st)} over {st.answers} answers (paper: "
+                         f"{anchor} over n = {PAPER['llm_n']} answers).")
+        if usage and "llm" in usage:
+            L.append(f"- usage: {_usage_text(usage['llm'])}.")
+        L.append("")
+
+    L += ["## Confusion tables (participant's option: rows)", ""]
+    for source in ["true", *s.models]:
+        name = f"confusion_{_slug(source)}.png"
+        if not any(p.name == name for p in figures):
+            continue
+        title = "truth" if source == "true" else f"model {source} at {ref}"
+        L += [f"### {title}", "", f"![confusion {source}]({name})", ""]
+        for q in QUESTIONS:
+            if (source, q.id) not in s.confusion:
+                continue
+            labels, m = confusion_matrix(s, source, q.id)
+            keep = [i for i in range(len(labels)) if m[i].any() or m[:, i].any()]
+            L += [f"`{q.id}`", ""]
+            L += _table(["participant \\ " + source] + [labels[j] for j in keep],
+                        [[labels[i]] + [int(m[i, j]) for j in keep] for i in keep]) + [""]
+
+    if timing:
+        L += ["## Run", "", timing, ""]
+    L += ["## Problems", ""]
+    L += [f"- {p}" for p in problems] if problems else ["None: every file was scored."]
+    L.append("")
+    path = out / "report.md"
+    path.write_text("\n".join(L), encoding="utf-8")
+    return path
+
+
+def _tracker_verdict(s: Summary) -> list[str]:
+    pairs = [(v, t) for v, t in s.tracker_tests if {t.a, t.b} == {"lp", "paper-lp"}]
+    if not pairs:
+        return []
+    diff = [(t.mean_a - t.mean_b) * (1 if t.a == "lp" else -1) for _, t in pairs]
+    sig = [v for v, t in pairs if t.significant]
+    return [f"- `lp` minus `paper-lp` (pred vs participants): mean difference "
+            f"{np.mean(diff):+.3f} across views (from {min(diff):+.3f} to {max(diff):+.3f}); "
+            f"significant (p < 0.05) at {len(sig)} of {len(pairs)} views"
+            f"{' (' + ', '.join(sig) + ')' if sig else ''}.", ""]
+
+
+def _histogram(s: Summary) -> list[str]:
+    tracker = "paper-lp" if "paper-lp" in s.trackers else (s.trackers[0] if s.trackers else None)
+    if tracker is None:
+        return []
+    scores = s.scores("pred_vs_participant", s.reference, tracker)
+    bins = [(round(b / 10, 1), round(b / 10 + 0.1, 1)) for b in range(10)]
+    ours = {b: sum(b[0] <= x < b[1] or (b[1] == 1.0 and x == 1.0) for x in scores)
+            for b in bins}
+    rows = [[f"{a:.1f}-{b:.1f}", PAPER["user_histogram"].get((a, b), 0), ours[a, b]]
+            for a, b in bins]
+    return [f"Per-participant mean score of `pred` ({tracker}, {s.reference}) vs the "
+            f"participant ({len(scores)} participants; the paper: 29 users):", ""] + \
+        _table(["score", "paper (users)", "here (participants)"], rows) + [""]

@@ -1,0 +1,664 @@
+"""The sweep: replay every participant-round once and score every SA answer.
+
+For one episode file (a task), the states are replayed once through the engine and every
+belief is kept up to date tick by tick:
+
+* one ``true`` belief, a full-view tracker (the improved LP tracker; with a full view the
+  paper-faithful tracker gives the same answers, which the tests check);
+* per robot view and per tracker the models use, a ``robot`` tracker fed the world filtered by
+  the robot's view, and a ``pred`` tracker fed the robot's belief rendered as a world and
+  filtered by the user's view (exactly :class:`overcooked_po.belief.BeliefChain`'s rule; the
+  robot and pred beliefs start from independent copies of the true initial belief).
+
+An SA record at tick ``t`` was asked of the state after ``t`` ticks, so it is scored after the
+beliefs have been updated with that state. The replay stops after the last question.
+Per SA answer the rows are (``comparison``: ``option`` vs ``reference_option``):
+
+* ``participant_vs_true`` (no view, tracker or model): the participant's option scored against
+  the true belief's fact (:func:`overcooked_po.sa.score_response`);
+* per robot view and tracker: ``robot_vs_true`` and ``pred_vs_true`` (the symmetric
+  :func:`overcooked_po.sa.score`) and ``pred_vs_participant`` (``score_response``);
+* per robot view and model: ``model_vs_participant``, the model's option from ``pred`` scored
+  against the participant's (:func:`overcooked_po.evaluation.models.option_score`).
+
+An unanswered question (answer null) scores 0 wherever the participant's option is compared.
+
+Each finished task is written at once to ``<out>/parts/<file>.json`` (atomically), so an
+interrupted sweep keeps its finished work and ``resume=True`` re-runs only the missing ones;
+:func:`merge` joins the parts into the tidy CSV (rows sorted, scores with 4 decimals: the same
+inputs give a byte-identical file).
+"""
+
+from __future__ import annotations
+
+import copy
+import csv
+import hashlib
+import json
+import multiprocessing
+import os
+import signal
+import time
+from collections.abc import Callable, Iterable, Sequence
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any, NamedTuple
+
+from ..belief import make_tracker
+from ..core.errors import OvercookedPOError, QuestionError
+from ..data import DataError, Episode, Problem, Study, read_episode
+from ..sa import Query, answer, score, score_response
+from ..visibility import (
+    PAPER_ROBOT_VIEWS,
+    USER_VIEW,
+    Observation,
+    SeenObject,
+    View,
+    mask_table,
+    observe,
+)
+from .models import LLMSettings, LPModel, check_option, load_model, option_score, tracker_key
+
+__all__ = [
+    "COLUMNS",
+    "COMPARISONS",
+    "EpisodeBeliefs",
+    "SweepConfig",
+    "SweepResult",
+    "TaskResult",
+    "merge",
+    "run_sweep",
+    "score_episode",
+    "write_csv",
+]
+
+#: The columns of the tidy CSV, in order.
+COLUMNS = (
+    "participant", "layout", "tick", "sa_index", "question_id", "variant",
+    "participant_option", "robot_view", "tracker", "model", "comparison", "score", "option",
+    "reference_option",
+)
+#: The comparisons, in the order rows are sorted.
+COMPARISONS = (
+    "participant_vs_true", "robot_vs_true", "pred_vs_true", "pred_vs_participant",
+    "model_vs_participant",
+)
+#: The tracker that builds the true belief.
+TRUE_TRACKER = "lp"
+PART_VERSION = 1
+_FULL = View.parse("full")
+
+
+@dataclass(frozen=True)
+class SweepConfig:
+    """What a sweep computes: model specs, robot views, the user's view, the robot's and the
+    user's agent indices, and the ``llm`` model's settings."""
+
+    models: tuple[str, ...] = ("paper-lp", "lp")
+    robot_views: tuple[str, ...] = PAPER_ROBOT_VIEWS
+    user_view: str = USER_VIEW
+    robot: int = 0
+    user: int = 1
+    llm: LLMSettings | None = None
+
+    def key(self) -> str:
+        """A fingerprint of everything the rows depend on (not the cache file or mode)."""
+        llm = None if self.llm is None or "llm" not in self.models else {
+            "model": self.llm.model, "base_url": self.llm.base_url,
+            "serializer": self.llm.serializer}
+        blob = json.dumps({"version": PART_VERSION, "models": self.models,
+                           "robot_views": self.robot_views, "user_view": self.user_view,
+                           "robot": self.robot, "user": self.user, "llm": llm},
+                          sort_keys=True)
+        return hashlib.sha256(blob.encode()).hexdigest()[:16]
+
+    def describe(self) -> dict[str, Any]:
+        """The settings as a JSON-friendly dict (for ``config.json`` and the report)."""
+        d = asdict(self)
+        d["key"] = self.key()
+        return d
+
+
+class TaskResult(NamedTuple):
+    """What became of one episode file: ``ok`` (scored and its part written), the problems
+    met (errors for a failed task, warnings otherwise), rows written, seconds spent, and
+    whether a finished part was reused (``resumed``)."""
+
+    file: str
+    ok: bool
+    problems: list[Problem]
+    rows: int = 0
+    seconds: float = 0.0
+    resumed: bool = False
+
+
+@dataclass
+class SweepResult:
+    """The merged rows (lists in :data:`COLUMNS` order), LLM usage per model (summed
+    :func:`overcooked_po.sa.llm.usage` totals), every problem, and the task results."""
+
+    config: SweepConfig
+    rows: list[list[Any]]
+    usage: dict[str, dict[str, float]]
+    problems: list[Problem]
+    tasks: list[TaskResult] = field(default_factory=list)
+    seconds: float = 0.0
+
+    @property
+    def failed(self) -> list[TaskResult]:
+        return [t for t in self.tasks if not t.ok]
+
+
+# -- one episode ---------------------------------------------------------------------------
+
+
+def _visible_cells(layout, view: View) -> Callable[[tuple, tuple], frozenset | None]:
+    """``(position, orientation) -> frozenset of visible (x, y)``, or None for a full view."""
+    if view.kind == "full" and not view.line_of_sight:
+        return lambda position, orientation: None
+    table = mask_table(view, layout.shape, layout.terrain if view.line_of_sight else None)
+    cache: dict[tuple, tuple] = {}
+
+    def cells(position, orientation):
+        key = (position, orientation)
+        hit = cache.get(key)
+        if hit is None:
+            mask = table.mask(position, orientation)
+            ys, xs = mask.nonzero()
+            hit = cache[key] = (frozenset(zip(xs.tolist(), ys.tolist(), strict=True)), mask)
+        return hit
+
+    return cells
+
+
+class _Lane:
+    """The robot tracker of one (robot view, tracker) and the current robot and pred beliefs
+    (the pred tracker lives in a :class:`_PredGroup`)."""
+
+    __slots__ = ("cells", "key", "pred", "rendered", "robot", "robot_t", "view", "view_spec")
+
+    def __init__(self, view: View, cells, key: str, robot_t) -> None:
+        self.view, self.view_spec, self.cells, self.key = view, str(view), cells, key
+        self.robot_t = robot_t
+        self.robot = self.pred = None
+        self.rendered: tuple[SeenObject, ...] = ()
+
+
+class _PredGroup:
+    """Lanes of one tracker whose pred trackers are in the same state: they share one pred
+    tracker while they get the same observation, and split (the tracker is copied) when the
+    robot beliefs they render differ in the user's view."""
+
+    __slots__ = ("lanes", "tracker")
+
+    def __init__(self, tracker, lanes: list[_Lane]) -> None:
+        self.tracker, self.lanes = tracker, lanes
+
+
+class EpisodeBeliefs:
+    """The ``true`` belief and, per robot view and tracker, the ``robot`` and ``pred``
+    beliefs of one episode, kept up to date state by state (:class:`BeliefChain`'s rules,
+    with the work shared: one true tracker, one robot observation per view and tick, and one
+    pred tracker for every group of lanes whose pred trackers receive the same observations).
+
+    ``trackers`` maps tracker labels to a tracker name or a factory ``f(layout)``; ``lanes``
+    lists ``(robot view, label)`` in view-major order. Call :meth:`update` with the state after
+    each tick (the first call resets); then ``true`` and each lane's ``robot`` and ``pred``
+    (read-only; updated in place) hold the beliefs after that state.
+    """
+
+    def __init__(self, layout, robot_views: Sequence[str], user_view: str,
+                 trackers: dict[str, Any], robot: int = 0, user: int = 1) -> None:
+        self.layout = layout
+        self.robot_i, self.user_i = robot, user
+        self._makers = {}
+        for key, tracker in trackers.items():
+            self._makers[key] = (lambda t=tracker: make_tracker(t, layout)) \
+                if isinstance(tracker, str) else (lambda t=tracker: t(layout))
+        self._shared = {key: isinstance(tracker, str) for key, tracker in trackers.items()}
+        self.lanes: list[_Lane] = []
+        for spec in robot_views:
+            view = View.parse(spec)
+            cells = _visible_cells(layout, view)
+            for key in trackers:
+                self.lanes.append(_Lane(view, cells, key, self._makers[key]()))
+        self.user_view = View.parse(user_view)
+        self._user_cells = _visible_cells(layout, self.user_view)
+        self._true_t = make_tracker(TRUE_TRACKER, layout)
+        self._groups: dict[str, list[_PredGroup]] = {}
+        self.true = None
+
+    def update(self, state) -> None:
+        """Fold in the state after one more tick (the first call starts the episode)."""
+        layout = self.layout
+        name, shape = layout.name, layout.shape
+        robot_i, user_i = self.robot_i, self.user_i
+        first = self.true is None
+        full = observe(layout, state, None, _FULL)
+        players, now = full.players, full.timestep
+        robot_p, user_p = players[robot_i], players[user_i]
+        if first:
+            self.true = true = self._true_t.reset(full)
+        else:
+            true = self.true
+            self._true_t.update(full)
+        user = self._user_cells(user_p.position, user_p.orientation)
+        ucells, umask = (None, full.mask) if user is None else user
+        seen = None
+        for lane in self.lanes:
+            vis = lane.cells(robot_p.position, robot_p.orientation)
+            if vis is None:
+                robot_obs = full._replace(observer=robot_i)
+            elif seen is None or seen[0] is not vis:
+                robot_obs = Observation(now, robot_i, lane.view, players,
+                                        tuple(o for o in full.objects if o.position in vis[0]),
+                                        vis[1], name, shape)
+                seen = (vis, robot_obs)
+            else:
+                robot_obs = seen[1]
+            if first:
+                lane.robot = robot = lane.robot_t.reset(robot_obs, initial=true)
+            else:
+                robot = lane.robot
+                lane.robot_t.update(robot_obs)
+            lane.rendered = tuple(
+                SeenObject(o.kind, o.position, o.ingredients, o.cook_tick, o.cook_time)
+                for o in robot.objects.values()
+                if o.exists and o.holder is None and (ucells is None or o.position in ucells)
+            )
+        if first:
+            for key in self._makers:
+                mine = [lane for lane in self.lanes if lane.key == key]
+                if self._shared[key]:
+                    self._groups[key] = [_PredGroup(None, mine)]
+                else:
+                    self._groups[key] = [_PredGroup(None, [lane]) for lane in mine]
+        user_view = self.user_view
+        for key, groups in self._groups.items():
+            out = []
+            for group in groups:
+                lanes = group.lanes
+                if len(lanes) == 1 and not first:
+                    obs = Observation(now, user_i, user_view, players, lanes[0].rendered,
+                                      umask, name, shape)
+                    lanes[0].pred = group.tracker.update(obs)
+                    out.append(group)
+                    continue
+                split: dict[tuple, list[_Lane]] = {}
+                for lane in lanes:
+                    split.setdefault(lane.rendered, []).append(lane)
+                parts = list(split.items())
+                if first:
+                    trackers = [self._makers[key]() for _ in parts]
+                else:
+                    trackers = [group.tracker] + [_fork(group.tracker, layout)
+                                                  for _ in parts[1:]]
+                for (objects, mine), tracker in zip(parts, trackers, strict=True):
+                    obs = Observation(now, user_i, user_view, players, objects, umask, name,
+                                      shape)
+                    pred = tracker.reset(obs, initial=true) if first else tracker.update(obs)
+                    for lane in mine:
+                        lane.pred = pred
+                    out.append(_PredGroup(tracker, mine))
+            self._groups[key] = out
+
+    @property
+    def pred_trackers(self) -> int:
+        """How many pred trackers are running now (at most one per lane)."""
+        return sum(len(g) for g in self._groups.values())
+
+
+def _fork(tracker, layout):
+    """An independent copy of a tracker (the layout and the tracker's cache of visible cells,
+    a pure function of the mask, are shared)."""
+    memo = {id(layout): layout}
+    cache = getattr(tracker, "_visible", None)
+    if cache is not None:
+        memo[id(cache)] = cache
+    return copy.deepcopy(tracker, memo)
+
+
+def _sa_queries(episode: Episode) -> tuple[dict[int, list], list[Problem]]:
+    """The episode's usable SA records by tick, as ``(index, record, query)``, and a warning
+    for each record that cannot be scored."""
+    by_t: dict[int, list] = {}
+    problems = []
+    n = episode.layout.n_players
+    for i, rec in enumerate(episode.sa):
+        try:
+            q = Query(rec.question, rec.variant)
+            if rec.answer is not None:
+                q.check_option(rec.answer)
+            if not 0 <= rec.respondent < n:
+                raise QuestionError(f"respondent {rec.respondent!r} is not an agent index "
+                                    f"0..{n - 1}")
+        except QuestionError as e:
+            problems.append(Problem(str(episode.path), None,
+                                    f"SA record {i} (t={rec.t}) not scored: {e}", "warning"))
+            continue
+        by_t.setdefault(rec.t, []).append((i, rec, q))
+    return by_t, problems
+
+
+def score_episode(
+    episode: Episode, config: SweepConfig, models: Sequence[Any]
+) -> tuple[list[list[Any]], dict[str, dict[str, float]], list[Problem]]:
+    """The rows of one episode (see the module docstring), LLM usage per model, and warnings.
+
+    ``models`` are built models (:func:`overcooked_po.evaluation.models.load_model`), in the
+    order of ``config.models``.
+    """
+    layout = episode.layout
+    by_t, problems = _sa_queries(episode)
+    if not by_t:
+        problems.append(Problem(str(episode.path), None, "no SA records to score", "warning"))
+        return [], {}, problems
+    last = max(by_t)
+    robot_i, user_i = config.robot, config.user
+    for role, i in (("robot", robot_i), ("user", user_i)):
+        if not 0 <= i < layout.n_players:
+            raise DataError(f"the {role} agent {i} is not an agent of layout {layout.name!r}",
+                            episode.path)
+    keys: dict[str, Any] = {}
+    for m in models:
+        keys.setdefault(tracker_key(m), m.tracker)
+    beliefs = EpisodeBeliefs(layout, config.robot_views, config.user_view, keys, robot_i,
+                             user_i)
+    lane_models = {key: [m for m in models if tracker_key(m) == key] for key in keys}
+    participant, layout_name = episode.participant, episode.layout_name
+    rows: list[list[Any]] = []
+    pending: dict[int, list] = {}
+    for t, state, _ in episode.replay():
+        beliefs.update(state)
+        true = beliefs.true
+        for i, rec, q in by_t.get(t, ()):
+            r, p = rec.respondent, rec.answer
+            head = [participant, layout_name, t, i, q.question_id, q.variant or "", p or ""]
+            ta = answer(q, true, r)
+            rows.append(head + ["", "", "", "participant_vs_true",
+                                score_response(ta, p) if p else 0.0, p or "", ta.option])
+            for lane in beliefs.lanes:
+                ra = answer(q, lane.robot, r)
+                pa = answer(q, lane.pred, r)
+                lane_head = head + [lane.view_spec, lane.key]
+                rows.append(lane_head + ["", "robot_vs_true", score(ra, ta), ra.option,
+                                         ta.option])
+                rows.append(lane_head + ["", "pred_vs_true", score(pa, ta), pa.option,
+                                         ta.option])
+                rows.append(lane_head + ["", "pred_vs_participant",
+                                         score_response(pa, p) if p else 0.0, pa.option, p or ""])
+                for m in lane_models[lane.key]:
+                    row = lane_head + [m.name, "model_vs_participant", 0.0, "", p or ""]
+                    if isinstance(m, LPModel):
+                        row[-3:-1] = [option_score(q, pa.option, p), pa.option]
+                    elif hasattr(m, "answer_many"):
+                        pending.setdefault(id(m), []).append(
+                            (row, q, lane.pred.copy(), r))
+                    else:
+                        o = check_option(q, m.answer(q, lane.pred, r))
+                        row[-3:-1] = [option_score(q, o, p), o or ""]
+                    rows.append(row)
+        if t >= last:
+            break
+    usage = {}
+    for m in models:
+        items = pending.get(id(m))
+        if items:
+            options = m.answer_many([(q, b, r) for _, q, b, r in items])
+            for (row, q, _, _), o in zip(items, options, strict=True):
+                o = check_option(q, o)
+                row[-3:-1] = [option_score(q, o, row[6] or None), o or ""]
+        if hasattr(m, "take_records"):
+            from ..sa.llm import usage as llm_usage
+
+            usage[m.name] = llm_usage(m.take_records())
+    return rows, usage, problems
+
+
+# -- tasks and parts ---------------------------------------------------------------------------
+
+
+class _Task(NamedTuple):
+    file: str
+    sha256: str
+    part: str
+
+
+_WORKER: dict[str, Any] = {}
+
+
+def _init_worker(config: SweepConfig, quiet_sigint: bool = True) -> None:
+    """Build the models once per process (Ctrl-C is the parent's to handle)."""
+    if quiet_sigint:
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+    _WORKER["config"] = config
+    _WORKER["models"] = [load_model(s, config.llm) for s in config.models]
+
+
+def _run_task(task: _Task) -> TaskResult:
+    from ..sa.llm_backends import LLMError
+
+    config, models = _WORKER["config"], _WORKER["models"]
+    start = time.perf_counter()
+    try:
+        episode = read_episode(task.file)
+        mismatches = episode.verify()
+        if mismatches:
+            return TaskResult(task.file, False, mismatches)
+        rows, usage, problems = score_episode(episode, config, models)
+    except LLMError:
+        raise
+    except DataError as e:
+        return TaskResult(task.file, False, [e.problem])
+    except Exception as e:  # a bad file or a failing custom model must not stop the others
+        return TaskResult(task.file, False, [Problem(
+            task.file, None, f"not scored: {type(e).__name__}: {e}")])
+    seconds = time.perf_counter() - start
+    part = {
+        "version": PART_VERSION, "key": config.key(), "file": task.file,
+        "sha256": task.sha256, "rows": rows, "usage": usage,
+        "problems": [list(p) for p in problems], "seconds": seconds,
+    }
+    _write_atomic(Path(task.part), json.dumps(part, separators=(",", ":")))
+    return TaskResult(task.file, True, problems, len(rows), seconds)
+
+
+def _write_atomic(path: Path, text: str) -> None:
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(text, encoding="utf-8")
+    os.replace(tmp, path)
+
+
+def _sha256(path: Path) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+def _part_name(file: Path, root: Path) -> str:
+    try:
+        rel = file.resolve().relative_to(root.resolve())
+    except ValueError:
+        rel = Path(file.name)
+    return "__".join(rel.parts) + ".json"
+
+
+def _read_part(path: Path, key: str, sha256: str) -> dict[str, Any] | None:
+    """A finished part for this config and file content, or None."""
+    try:
+        part = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return None
+    if not isinstance(part, dict) or part.get("version") != PART_VERSION \
+            or part.get("key") != key or part.get("sha256") != sha256:
+        return None
+    return part
+
+
+def _prepare_parts(parts: Path, config: SweepConfig, resume: bool) -> None:
+    parts.mkdir(parents=True, exist_ok=True)
+    config_file = parts / "config.json"
+    if resume and config_file.is_file():
+        try:
+            old = json.loads(config_file.read_text(encoding="utf-8"))
+        except ValueError:
+            old = {}
+        if old.get("key") != config.key():
+            raise OvercookedPOError(
+                f"cannot resume: the finished parts in {str(parts)!r} were computed with other "
+                f"settings ({_settings_text(old)}; now {_settings_text(config.describe())}); run "
+                "without --resume to start over, or choose another --out")
+    for old in parts.glob("*.json.tmp"):
+        old.unlink()
+    if not resume:
+        for old in parts.glob("*.json"):
+            old.unlink()
+    _write_atomic(config_file, json.dumps(config.describe(), indent=1, sort_keys=True))
+
+
+def _settings_text(d: dict[str, Any]) -> str:
+    if not d:
+        return "unknown settings"
+    return (f"models {','.join(d.get('models', ()))}, robot views "
+            f"{','.join(d.get('robot_views', ()))}, user view {d.get('user_view')}")
+
+
+def run_sweep(
+    study: Study,
+    config: SweepConfig,
+    out: str | os.PathLike,
+    workers: int = 1,
+    resume: bool = False,
+    progress: bool | None = None,
+) -> SweepResult:
+    """Score every episode of ``study`` into parts under ``<out>/parts`` and merge them.
+
+    ``workers`` processes (1: in this process) share the episodes; with ``resume`` finished
+    parts written with the same settings for the same file content are kept and only the
+    others run. ``progress``: a tqdm bar (None: only on a terminal). Files that cannot be
+    scored are listed in ``problems`` (with the study's load problems) and skip no others.
+    A :class:`~overcooked_po.sa.llm_backends.LLMError` (server gone, cache miss in
+    cache-only mode) stops the sweep; finished parts are kept. On Ctrl-C the workers are
+    stopped and ``KeyboardInterrupt`` is raised, finished parts kept.
+    """
+    from tqdm import tqdm
+
+    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+        raise OvercookedPOError(f"workers={workers!r}: need a whole number of processes >= 1")
+    start = time.perf_counter()
+    out = Path(out)
+    parts = out / "parts"
+    _prepare_parts(parts, config, resume)
+    key = config.key()
+    tasks, results, finished = [], [], {}
+    for episode in study:
+        file = Path(episode.path)
+        task = _Task(str(file), _sha256(file), str(parts / _part_name(file, study.root)))
+        tasks.append(task)
+        part = _read_part(Path(task.part), key, task.sha256) if resume else None
+        if part is not None:
+            finished[task.file] = part
+            results.append(TaskResult(task.file, True, [Problem(*p) for p in part["problems"]],
+                                      len(part["rows"]), part["seconds"], resumed=True))
+    todo = [t for t in tasks if t.file not in finished]
+    pool = _pool(config, workers, len(todo))
+    bar = tqdm(total=len(tasks), initial=len(finished), unit="round", desc="scoring",
+               disable=(not progress) if progress is not None else None, dynamic_ncols=True)
+    try:
+        if pool is None:
+            _init_worker(config, quiet_sigint=False)
+            done = (_run_task(t) for t in todo)
+        else:
+            done = pool.imap_unordered(_run_task, todo, chunksize=1)
+        for result in done:
+            results.append(result)
+            bar.update(1)
+        if pool is not None:
+            pool.close()
+    except BaseException:
+        if pool is not None:
+            pool.terminate()
+        raise
+    finally:
+        bar.close()
+        if pool is not None:
+            pool.join()
+    rows, usage, problems = merge(tasks, key)
+    failed = [p for r in results if not r.ok for p in r.problems]
+    order = {t.file: i for i, t in enumerate(tasks)}
+    results.sort(key=lambda r: order[r.file])
+    return SweepResult(config, rows, usage, list(study.problems) + failed + problems, results,
+                       time.perf_counter() - start)
+
+
+def _pool(config: SweepConfig, workers: int, n_tasks: int) -> Any:
+    """A process pool for more than one worker and task (fork where the platform has it, so
+    a script without a ``__main__`` guard works too), else None."""
+    if workers == 1 or n_tasks <= 1:
+        return None
+    methods = multiprocessing.get_all_start_methods()
+    ctx = multiprocessing.get_context("fork" if "fork" in methods else "spawn")
+    return ctx.Pool(min(workers, n_tasks), initializer=_init_worker, initargs=(config,))
+
+
+# -- merging and writing -----------------------------------------------------------------------
+
+
+def merge(tasks: Sequence[_Task], key: str) -> tuple[list[list[Any]], dict, list[Problem]]:
+    """The rows of every finished part of ``tasks`` (in task order, rows sorted), usage summed
+    per model, and the parts' warnings."""
+    rows, usage, problems = [], {}, []
+    for task in tasks:
+        part = _read_part(Path(task.part), key, task.sha256)
+        if part is None:
+            continue
+        rows.extend(part["rows"])
+        problems.extend(Problem(*p) for p in part["problems"])
+        for model, totals in part["usage"].items():
+            mine = usage.setdefault(model, {})
+            for k, v in totals.items():
+                mine[k] = mine.get(k, 0) + v
+    return sort_rows(rows, [t.file for t in tasks]), usage, problems
+
+
+def sort_rows(rows: list[list[Any]], files: Sequence[str] = ()) -> list[list[Any]]:
+    """Rows in a fixed order: participant and layout as they come (study order), then tick,
+    SA index, comparison, robot view, tracker and model as first met."""
+    seen: dict[tuple[int, Any], int] = {}
+
+    def rank(col: int, value: Any) -> int:
+        return seen.setdefault((col, value), len(seen))
+
+    comparisons = {c: i for i, c in enumerate(COMPARISONS)}
+    return sorted(rows, key=lambda r: (rank(0, r[0]), rank(1, r[1]), r[2], r[3],
+                                       comparisons[r[10]], rank(7, r[7]), rank(8, r[8]),
+                                       rank(9, r[9])))
+
+
+def _cell(v: Any) -> str:
+    if isinstance(v, float):
+        return f"{v:.4f}"
+    return str(v)
+
+
+def write_csv(rows: Iterable[Sequence[Any]], path: str | os.PathLike) -> Path:
+    """Write rows (in :data:`COLUMNS` order) as CSV: ``\\n`` line ends, floats with 4
+    decimals."""
+    path = Path(path)
+    with open(path, "w", newline="", encoding="utf-8") as f:
+        w = csv.writer(f, lineterminator="\n")
+        w.writerow(COLUMNS)
+        for r in rows:
+            w.writerow([_cell(v) for v in r])
+    return path
+
+
+def write_parquet(rows: Sequence[Sequence[Any]], path: str | os.PathLike) -> Path | None:
+    """Write rows as Parquet when pyarrow is installed (else return None)."""
+    try:
+        import pyarrow as pa
+        import pyarrow.parquet as pq
+    except ImportError:
+        return None
+    columns = {c: [r[i] for r in rows] for i, c in enumerate(COLUMNS)}
+    columns["score"] = [float(v) for v in columns["score"]]
+    pq.write_table(pa.table(columns), path)
+    return Path(path)
