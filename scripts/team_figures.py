@@ -1,7 +1,9 @@
 """Soups delivered per round by teams of agents, mean ± sd over seeds, as a markdown table.
 
 Teams: the A* robot alone (its teammate stands still: "stay"), the robot solo (the teammate's
-seat removed, a one-player kitchen), robot + greedy, greedy + greedy and random + random. The
+seat removed, a one-player kitchen), robot + greedy, robot + simulated human (a typical
+participant: ``SimulatedHuman()`` with default parameters, seeded per episode), greedy + greedy
+and random + random. The
 robot is agent 0 (A0) and plans on the truth or on its belief with view O9, D4 or V3 (the
 teammate's view, for the belief-free agents, does not matter). Study kitchens RSMM3..RSMM6 run
 930 ticks with the robot deciding every 5 ticks; the classic kitchens run 400 ticks with the
@@ -27,7 +29,14 @@ from tqdm import tqdm
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from agents import AStarRobot, GreedyAgent, Policy, RandomAgent, StayAgent  # noqa: E402
+from agents import (  # noqa: E402
+    AStarRobot,
+    GreedyAgent,
+    Policy,
+    RandomAgent,
+    SimulatedHuman,
+    StayAgent,
+)
 from overcooked_po.core import Event, GameState, Layout, step  # noqa: E402
 from overcooked_po.layouts import CLASSIC, GRADED, load  # noqa: E402
 from overcooked_po.visibility import ViewLike, observe  # noqa: E402
@@ -95,6 +104,8 @@ def teams(boltzmann: float | None) -> list[tuple[str, Any]]:
             solo(lay), [r(ae)], [v])))
         rows.append((f"robot ({label}) + greedy", lambda lay, ae, r=robot, v=rview: (
             lay, [r(ae), GreedyAgent(boltzmann)], [v, HUMAN_VIEW])))
+        rows.append((f"robot ({label}) + simulated human", lambda lay, ae, r=robot, v=rview: (
+            lay, [r(ae), SimulatedHuman()], [v, HUMAN_VIEW])))
     rows.append(("greedy + greedy", lambda lay, ae: (
         lay, [GreedyAgent(boltzmann), GreedyAgent(boltzmann)], [HUMAN_VIEW, HUMAN_VIEW])))
     rows.append(("random + random", lambda lay, ae: (
