@@ -11,6 +11,17 @@ from overcooked_po.core.errors import RegistryError
 from .base import Policy
 
 _REGISTRY: dict[str, Callable[..., Policy]] = {}
+#: Packages that register more policies when imported (``baselines``: the trained "sb3-*"
+#: policies); each is imported on the first lookup, and skipped when it is not installed.
+PLUGINS = ("baselines",)
+
+
+def _load_plugins() -> None:
+    for name in PLUGINS:
+        try:
+            importlib.import_module(name)
+        except ImportError:
+            pass
 
 
 def register(name: str, factory: Callable[..., Policy]) -> None:
@@ -20,6 +31,7 @@ def register(name: str, factory: Callable[..., Policy]) -> None:
 
 def names() -> list[str]:
     """The registered policy names."""
+    _load_plugins()
     return sorted(_REGISTRY)
 
 
@@ -35,6 +47,8 @@ def make_policy(spec: str | Policy, **kwargs: Any) -> Policy:
                 f"{spec!r} is not a policy: it needs reset(seed) and act(observation, info)"
             )
         return spec
+    if spec not in _REGISTRY:
+        _load_plugins()
     if spec in _REGISTRY:
         return _REGISTRY[spec](**kwargs)
     if ":" not in spec:

@@ -1,1 +1,31 @@
-"""Reinforcement-learning baselines (install the `rl` extra)."""
+"""Reinforcement-learning baselines (install the `rl` extra).
+
+``python -m baselines.train --config baselines/configs/<name>.json`` trains one;
+``baselines.policies.SB3Policy`` plays a checkpoint. Importing this package registers, without
+importing torch, the policy name ``"sb3"`` (``agents.make_policy("sb3", path=...)``) and one
+name per shipped checkpoint, ``"sb3-<checkpoint>"`` (e.g. ``"sb3-ppo_astar_cramped_room_d4"``,
+stochastic actions as in training).
+"""
+
+from functools import partial
+from importlib.resources import files
+from pathlib import Path
+from typing import Any
+
+from agents import register
+
+#: The shipped checkpoints (package data of overcooked_po).
+CHECKPOINT_DIR = Path(str(files("overcooked_po").joinpath("data", "checkpoints")))
+
+
+def _sb3_policy(**kwargs: Any) -> Any:
+    """``baselines.policies.SB3Policy(**kwargs)``, imported on first use."""
+    from .policies import SB3Policy
+
+    return SB3Policy(**kwargs)
+
+
+register("sb3", _sb3_policy)
+for _checkpoint in sorted(CHECKPOINT_DIR.glob("*.zip")):
+    register(f"sb3-{_checkpoint.stem}",
+             partial(_sb3_policy, path=_checkpoint, deterministic=False))

@@ -1,0 +1,123 @@
+"""Training configurations: a JSON file of keys, checked against :class:`TrainConfig`."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import os
+from dataclasses import dataclass, field
+from typing import Any
+
+from overcooked_po.core.errors import OvercookedPOError
+
+ALGOS = ("ppo", "selfplay", "recurrent")
+VEC_ENVS = ("subproc", "dummy")
+
+
+class ConfigError(OvercookedPOError):
+    """A training configuration with an unknown key or a bad value."""
+
+
+@dataclass
+class TrainConfig:
+    """One training run. Steps are environment steps (one learner action = one step; in
+    self-play every agent's action counts); ticks are game ticks.
+
+    ``algo``: ``"ppo"`` (one learner, ``partner`` in the other seat, on ``OvercookedPO-v0``),
+    ``"selfplay"`` (one PPO policy playing every seat of the PettingZoo env, through SuperSuit)
+    or ``"recurrent"`` (sb3-contrib's RecurrentPPO with a partner). ``belief`` adds the
+    learner's own belief channels to its observation (``ppo`` and ``recurrent`` only).
+    Rewards: ``sparse_scale * team sparse + factor * own shaped``, with ``factor`` going from 1
+    to 0 linearly over ``shaping_horizon`` steps. Every ``eval_freq`` steps the learner plays
+    ``eval_episodes`` episodes beside ``partner`` (self-play too), with stochastic actions
+    unless ``eval_deterministic``; the evaluation reward is soups delivered.
+    """
+
+    name: str = "run"
+    algo: str = "ppo"
+    layout: str = "cramped_room"
+    view: str = "D4"
+    partner: str = "astar"
+    partner_view: str = "D4"
+    learner_seat: int | str = 0
+    horizon: int | None = None
+    belief: bool = False
+    tracker: str = "lp"
+    total_steps: int = 200_000
+    seed: int = 0
+    n_envs: int = 2
+    vec_env: str = "subproc"
+    shaping_horizon: int = 500_000
+    sparse_scale: float = 1.0
+    learning_rate: float = 1e-3
+    n_steps: int = 800
+    batch_size: int = 400
+    n_epochs: int = 8
+    gamma: float = 0.99
+    gae_lambda: float = 0.95
+    clip_range: float = 0.2
+    ent_coef: float = 0.01
+    vf_coef: float = 0.5
+    max_grad_norm: float = 0.5
+    cnn_channels: int = 25
+    features_dim: int = 64
+    net_arch: list[int] = field(default_factory=lambda: [64, 64])
+    lstm_hidden_size: int = 64
+    eval_freq: int = 20_000
+    eval_episodes: int = 3
+    eval_deterministic: bool = False
+    checkpoint_freq: int = 100_000
+    progress_bar: bool = True
+
+    def __post_init__(self) -> None:
+        if self.algo not in ALGOS:
+            raise ConfigError(f"algo {self.algo!r} is unknown; valid: {', '.join(ALGOS)}")
+        if self.vec_env not in VEC_ENVS:
+            raise ConfigError(f"vec_env {self.vec_env!r} is unknown; valid: {', '.join(VEC_ENVS)}")
+        if self.belief and self.algo == "selfplay":
+            raise ConfigError("belief=true needs algo 'ppo' or 'recurrent', not 'selfplay'")
+        for key in ("total_steps", "n_envs", "n_steps", "batch_size", "n_epochs", "eval_freq",
+                    "eval_episodes", "checkpoint_freq", "shaping_horizon"):
+            value = getattr(self, key)
+            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+                raise ConfigError(f"{key}={value!r} must be a whole number >= 1")
+
+    def to_dict(self) -> dict[str, Any]:
+        """The configuration as plain JSON-able values."""
+        return dataclasses.asdict(self)
+
+
+def known_keys() -> tuple[str, ...]:
+    """The keys a configuration file may have."""
+    return tuple(f.name for f in dataclasses.fields(TrainConfig))
+
+
+def make_config(values: dict[str, Any], source: str = "config") -> TrainConfig:
+    """A TrainConfig from a dict; an unknown key raises ConfigError naming it and listing the
+    known keys."""
+    if not isinstance(values, dict):
+        raise ConfigError(f"{source} must be a JSON object of keys, got {type(values).__name__}")
+    unknown = sorted(set(values) - set(known_keys()))
+    if unknown:
+        raise ConfigError(
+            f"{source}: unknown key(s) {', '.join(map(repr, unknown))}; known keys: "
+            f"{', '.join(known_keys())}"
+        )
+    try:
+        return TrainConfig(**values)
+    except TypeError as e:
+        raise ConfigError(f"{source}: {e}") from None
+
+
+def load_config(path: str | os.PathLike, **overrides: Any) -> TrainConfig:
+    """Read a JSON configuration file; ``overrides`` (not None) replace its keys."""
+    try:
+        with open(path, encoding="utf-8") as f:
+            values = json.load(f)
+    except FileNotFoundError:
+        raise ConfigError(f"config file {os.fspath(path)!r} does not exist") from None
+    except json.JSONDecodeError as e:
+        raise ConfigError(f"config file {os.fspath(path)!r} is not valid JSON: {e}") from None
+    if isinstance(values, dict):
+        values.update({k: v for k, v in overrides.items() if v is not None})
+    return make_config(values, source=os.fspath(path))

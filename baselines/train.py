@@ -1,0 +1,278 @@
+"""Train an RL baseline: ``python -m baselines.train --config baselines/configs/<name>.json``.
+
+Writes into the output folder (default ``runs/<name>_s<seed>``): ``config.json`` (the resolved
+configuration), ``monitor/*.monitor.csv`` (training episodes, with ``soups``),
+``eval/evaluations.npz`` (SB3's EvalCallback log; the evaluation reward is soups delivered, so
+``results`` are soups per episode), ``checkpoints/model_<steps>_steps.zip``, ``best/``,
+``model.zip`` (the final policy), ``summary.json`` (steps, wall seconds, steps per second) and
+``tb/`` (TensorBoard, when tensorboard is installed). ``--resume`` continues from the latest
+checkpoint in the folder.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib.util
+import json
+import re
+import time
+import warnings
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import Any
+
+import gymnasium
+import numpy as np
+import torch
+from stable_baselines3 import PPO
+from stable_baselines3.common.base_class import BaseAlgorithm
+from stable_baselines3.common.callbacks import BaseCallback, CheckpointCallback, EvalCallback
+from stable_baselines3.common.monitor import Monitor
+from stable_baselines3.common.vec_env import (
+    DummyVecEnv,
+    SubprocVecEnv,
+    VecEnv,
+    VecEnvWrapper,
+    VecMonitor,
+)
+
+from overcooked_po.envs import OvercookedPOEnv, parallel_env
+
+from .callbacks import AnnealShaping, TqdmProgress
+from .config import TrainConfig, load_config
+from .features import SmallGridCNN
+from .wrappers import (
+    BeliefObservation,
+    ShapedParallelReward,
+    ShapedReward,
+    SlimInfo,
+    SlimParallelInfo,
+    SoupReward,
+)
+
+#: The most env worker processes a run starts (this project trains on 2 cores).
+MAX_PROCESSES = 2
+_CHECKPOINT = re.compile(r"model_(\d+)_steps\.zip$")
+
+
+def make_env(cfg: TrainConfig, evaluation: bool = False,
+             monitor_file: str | None = None) -> Callable[[], gymnasium.Env]:
+    """A thunk building one single-learner env of ``cfg``: ``OvercookedPOEnv`` with
+    ``cfg.partner``, belief channels if ``cfg.belief``, then :class:`ShapedReward` (training) or
+    :class:`SoupReward` (evaluation: reward = soups), infos cut to ``wrappers.INFO_KEYS``, in a
+    Monitor."""
+
+    def thunk() -> gymnasium.Env:
+        torch.set_num_threads(1)
+        env: gymnasium.Env = OvercookedPOEnv(
+            layout=cfg.layout, view=cfg.view, partner=cfg.partner,
+            learner_seat=cfg.learner_seat, partner_view=cfg.partner_view, horizon=cfg.horizon,
+        )
+        if cfg.belief:
+            env = BeliefObservation(env, cfg.tracker)
+        if evaluation:
+            return Monitor(SlimInfo(SoupReward(env)))
+        env = SlimInfo(ShapedReward(env, cfg.sparse_scale))
+        return Monitor(env, monitor_file, info_keywords=("soups",), override_existing=True)
+
+    return thunk
+
+
+def make_selfplay_vec_env(cfg: TrainConfig, monitor_file: str | None = None) -> VecEnv:
+    """``cfg.n_envs`` copies of the PettingZoo env, every agent a slot of one SB3 VecEnv
+    (SuperSuit's ``pettingzoo_env_to_vec_env_v1`` and ``concat_vec_envs_v1``, in-process so
+    that :class:`AnnealShaping` reaches the envs): ``n_envs * n_players`` slots."""
+    import supersuit as ss
+
+    par = SlimParallelInfo(ShapedParallelReward(
+        parallel_env(layout=cfg.layout, views=cfg.view, horizon=cfg.horizon), cfg.sparse_scale
+    ))
+    vec = ss.pettingzoo_env_to_vec_env_v1(par)
+    venv = ss.concat_vec_envs_v1(vec, cfg.n_envs, num_cpus=0, base_class="stable_baselines3")
+    return VecMonitor(SuperSuitSeeding(venv), monitor_file, info_keywords=("soups",))
+
+
+class SuperSuitSeeding(VecEnvWrapper):
+    """Gives SuperSuit's SB3 vector env SB3's ``seed(seed)``: the seed is kept for the next
+    ``reset``, which seeds env copy ``i`` with ``seed + i``."""
+
+    def __init__(self, venv: VecEnv) -> None:
+        super().__init__(venv)
+        self._seed: int | None = None
+
+    def seed(self, seed: int | None = None) -> list[int | None]:
+        self._seed = seed
+        return [seed] * self.num_envs
+
+    def reset(self) -> np.ndarray:
+        seed, self._seed = self._seed, None
+        if seed is None:
+            return self.venv.reset()
+        obs, self.venv.reset_infos = self.venv.venv.reset(seed=seed)
+        return obs
+
+    def step_wait(self) -> Any:
+        return self.venv.step_wait()
+
+
+def make_training_env(cfg: TrainConfig, out: Path | None = None, tag: str = "") -> VecEnv:
+    """The training VecEnv of ``cfg``, with monitor logs ``out/monitor/<env><tag>.monitor.csv``
+    when ``out`` is given."""
+    monitor = None if out is None else out / "monitor"
+    if monitor is not None:
+        monitor.mkdir(parents=True, exist_ok=True)
+    if cfg.algo == "selfplay":
+        return make_selfplay_vec_env(
+            cfg, None if monitor is None else str(monitor / f"selfplay{tag}")
+        )
+    fns = [
+        make_env(cfg, monitor_file=None if monitor is None else str(monitor / f"train_{i}{tag}"))
+        for i in range(cfg.n_envs)
+    ]
+    if cfg.vec_env == "subproc" and cfg.n_envs > 1:
+        if cfg.n_envs > MAX_PROCESSES:
+            raise ValueError(
+                f"n_envs={cfg.n_envs} with vec_env='subproc' would start {cfg.n_envs} "
+                f"processes; use at most {MAX_PROCESSES}, or vec_env='dummy'"
+            )
+        return SubprocVecEnv(fns)
+    return DummyVecEnv(fns)
+
+
+def make_model(cfg: TrainConfig, venv: VecEnv, tensorboard: str | None = None) -> BaseAlgorithm:
+    """A new PPO (or RecurrentPPO) of ``cfg`` on ``venv`` with :class:`SmallGridCNN`."""
+    policy_kwargs: dict[str, Any] = {
+        "features_extractor_class": SmallGridCNN,
+        "features_extractor_kwargs": {"features_dim": cfg.features_dim,
+                                      "channels": cfg.cnn_channels},
+        "net_arch": {"pi": list(cfg.net_arch), "vf": list(cfg.net_arch)},
+    }
+    kwargs: dict[str, Any] = {
+        "learning_rate": cfg.learning_rate, "n_steps": cfg.n_steps, "batch_size": cfg.batch_size,
+        "n_epochs": cfg.n_epochs, "gamma": cfg.gamma, "gae_lambda": cfg.gae_lambda,
+        "clip_range": cfg.clip_range, "ent_coef": cfg.ent_coef, "vf_coef": cfg.vf_coef,
+        "max_grad_norm": cfg.max_grad_norm, "seed": cfg.seed, "device": "cpu",
+        "tensorboard_log": tensorboard, "verbose": 0,
+    }
+    if cfg.algo == "recurrent":
+        from sb3_contrib import RecurrentPPO
+
+        policy_kwargs["lstm_hidden_size"] = cfg.lstm_hidden_size
+        return RecurrentPPO("MlpLstmPolicy", venv, policy_kwargs=policy_kwargs, **kwargs)
+    return PPO("MlpPolicy", venv, policy_kwargs=policy_kwargs, **kwargs)
+
+
+def latest_checkpoint(folder: Path) -> tuple[Path, int] | None:
+    """The checkpoint with the most steps in ``folder/checkpoints``, and its step count."""
+    found = [
+        (int(m.group(1)), p)
+        for p in (folder / "checkpoints").glob("model_*_steps.zip")
+        if (m := _CHECKPOINT.search(p.name))
+    ]
+    if not found:
+        return None
+    steps, path = max(found)
+    return path, steps
+
+
+def train(cfg: TrainConfig, out: str | Path, resume: bool = False) -> Path:
+    """Train ``cfg`` into the folder ``out``; returns the path of the final ``model.zip``.
+
+    ``resume`` continues from the latest checkpoint in ``out`` (the evaluation log keeps its
+    earlier entries); the shaping schedule follows the total step count.
+    """
+    torch.set_num_threads(1)
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "config.json").write_text(json.dumps(cfg.to_dict(), indent=2) + "\n")
+    tensorboard = str(out / "tb") if importlib.util.find_spec("tensorboard") else None
+    previous = latest_checkpoint(out) if resume else None
+    venv = make_training_env(cfg, out, "" if previous is None else f"_from{previous[1]}")
+    if previous is None:
+        model = make_model(cfg, venv, tensorboard)
+    else:
+        model = _algorithm_class(cfg).load(previous[0], env=venv, device="cpu",
+                                           tensorboard_log=tensorboard)
+    slots = venv.num_envs
+    eval_env = DummyVecEnv([make_env(cfg, evaluation=True)])
+    evaluation = EvalCallback(
+        eval_env, n_eval_episodes=cfg.eval_episodes, eval_freq=max(cfg.eval_freq // slots, 1),
+        log_path=str(out / "eval"), best_model_save_path=str(out / "best"),
+        deterministic=cfg.eval_deterministic, verbose=0,
+    )
+    if previous is not None:
+        _restore_evaluations(evaluation, out / "eval" / "evaluations.npz")
+    callbacks: list[BaseCallback] = [
+        AnnealShaping(cfg.shaping_horizon),
+        CheckpointCallback(max(cfg.checkpoint_freq // slots, 1), str(out / "checkpoints"),
+                           name_prefix="model"),
+        evaluation,
+    ]
+    rich = importlib.util.find_spec("rich") is not None
+    if cfg.progress_bar and not rich:
+        callbacks.append(TqdmProgress(cfg.total_steps))
+    start_steps = model.num_timesteps
+    start = time.perf_counter()
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", message="Training and eval env are not of the same")
+        model.learn(
+            total_timesteps=max(cfg.total_steps - start_steps, 0), callback=callbacks,
+            reset_num_timesteps=previous is None, progress_bar=cfg.progress_bar and rich,
+            tb_log_name=cfg.name,
+        )
+    wall = time.perf_counter() - start
+    path = out / "model.zip"
+    model.save(path)
+    steps = model.num_timesteps - start_steps
+    summary = {
+        "name": cfg.name, "algo": cfg.algo, "layout": cfg.layout, "view": cfg.view,
+        "belief": cfg.belief, "seed": cfg.seed, "total_steps": model.num_timesteps,
+        "steps_this_run": steps, "wall_s": round(wall, 2),
+        "steps_per_s": round(steps / wall, 1) if wall > 0 else None, "slots": slots,
+    }
+    (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+    venv.close()
+    eval_env.close()
+    return path
+
+
+def _algorithm_class(cfg: TrainConfig) -> type[BaseAlgorithm]:
+    if cfg.algo == "recurrent":
+        from sb3_contrib import RecurrentPPO
+
+        return RecurrentPPO
+    return PPO
+
+
+def _restore_evaluations(callback: EvalCallback, path: Path) -> None:
+    if not path.exists():
+        return
+    with np.load(path) as data:
+        callback.evaluations_timesteps = [int(t) for t in data["timesteps"]]
+        callback.evaluations_results = [list(r) for r in data["results"]]
+        callback.evaluations_length = [list(r) for r in data["ep_lengths"]]
+
+
+def main(argv: Sequence[str] | None = None) -> Path:
+    """Command-line entry: ``--config`` file, optional ``--steps``, ``--seed``, ``--out``,
+    ``--resume``."""
+    parser = argparse.ArgumentParser(prog="python -m baselines.train", description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--config", required=True, help="a JSON file of TrainConfig keys")
+    parser.add_argument("--steps", type=int, help="total env steps (overrides total_steps)")
+    parser.add_argument("--seed", type=int, help="random seed (overrides seed)")
+    parser.add_argument("--out", help="output folder (default runs/<name>_s<seed>)")
+    parser.add_argument("--resume", action="store_true",
+                        help="continue from the latest checkpoint in the output folder")
+    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    args = parser.parse_args(argv)
+    cfg = load_config(args.config, total_steps=args.steps, seed=args.seed,
+                      progress_bar=False if args.no_progress else None)
+    out = Path(args.out) if args.out else Path("runs") / f"{cfg.name}_s{cfg.seed}"
+    path = train(cfg, out, resume=args.resume)
+    print(f"saved {path}")
+    return path
+
+
+if __name__ == "__main__":
+    main()
