@@ -436,3 +436,24 @@ def test_llm_model_against_a_loopback_server(study, tmp_path, capsys, monkeypatc
     assert "no server reachable" in capsys.readouterr().err
     assert main(llm_args(small, tmp_path / "e", server, "--llm-cache-only")) == 2
     assert "cache-only mode needs an existing cache file" in capsys.readouterr().err
+
+
+def test_robot_option_simulates_a_study_with_that_robot_and_scores_it(tmp_path, capsys):
+    out = tmp_path / "out"
+    assert main(["--robot", "greedy", "--participants", "1", "--robot-views", "O9",
+                 "--workers", "1", "--out", str(out)]) == 0
+    study = load_study(out / "study")
+    assert len(study) == 4 and not study.problems
+    assert {e.header["agents"]["agent_0"] for e in study.episodes.values()} == {"greedy"}
+    assert (out / "scores.csv").exists() and "Participants vs truth" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--robot", "no_such_robot"], "unknown agent 'no_such_robot'; known agents: astar"),
+    (["--robot", "astar", "--study", "."], "either --study"),
+    (["--robot", "astar", "--participants", "0"], "--participants 0"),
+])
+def test_bad_robot_options_are_refused_before_work(tmp_path, capsys, args, message):
+    assert main([*args, "--out", str(tmp_path)]) == 2
+    assert message in capsys.readouterr().err
+    assert not (tmp_path / "study").exists()

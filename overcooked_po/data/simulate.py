@@ -27,6 +27,7 @@ from __future__ import annotations
 import argparse
 import hashlib
 import json
+import multiprocessing
 import os
 import sys
 import time
@@ -43,6 +44,7 @@ from ..core.errors import OvercookedPOError
 from ..core.layout import Layout
 from ..core.rules import Event, step
 from ..core.state import GameState
+from ..envs.encoding import GridEncoder
 from ..visibility import View, observe
 from .episode import DataError, EpisodeWriter
 
@@ -112,6 +114,7 @@ def _play_round(task: dict[str, Any]) -> str:
         robot.reset(robot_seed)
         robot_meta = {"name": robot_name}
     schedule = Schedule.for_layout(layout, seed=schedule_seed)
+    encoder = GridEncoder(layout, layout.horizon)  # the robot's grid observation, as the env's
     state = layout.initial_state()
     final = Path(task["out_dir"]) / task["file"]
     part = final.with_name(final.name + ".part")
@@ -140,7 +143,8 @@ def _play_round(task: dict[str, Any]) -> str:
                 for q in schedule.queries_at(t):
                     option, seconds = human.answer_question(q, respondent=1)
                     writer.sa(t, q.question_id, q.variant, q.options, option, seconds, 1)
-            joint = (robot.act(None, infos[0]), human.act(None, infos[1]))
+            robot_obs = encoder.encode(infos[0]["symbolic"], 0)
+            joint = (robot.act(robot_obs, infos[0]), human.act(None, infos[1]))
             state, events = step(layout, state, joint)
             writer.tick(joint, events, state)
     os.replace(part, final)
@@ -252,7 +256,9 @@ def simulate_study(
                 _play_round(task)
                 bar.update(1)
         else:
-            with ProcessPoolExecutor(max_workers=workers) as pool:
+            # forkserver: a parent that has loaded torch (a trained robot) must not fork.
+            context = multiprocessing.get_context("forkserver")
+            with ProcessPoolExecutor(max_workers=workers, mp_context=context) as pool:
                 for _ in pool.map(_play_round, todo):
                     bar.update(1)
     finally:

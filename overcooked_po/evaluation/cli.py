@@ -61,6 +61,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--study", metavar="PATH",
                    help="folder of episode files (default: the built-in synthetic study, "
                    "generated on first use)")
+    p.add_argument("--robot", metavar="AGENT",
+                   help="instead of --study, first simulate a study with this robot as A0 (an "
+                   "agent name such as astar or sb3-ppo_astar_rsmm3_d4, or module:Class) and "
+                   "--participants simulated participants on the four graded kitchens, into "
+                   "OUT/study, then score it")
+    p.add_argument("--participants", type=int, default=30,
+                   help="simulated participants with --robot (default 30)")
     p.add_argument("--models", default="paper-lp,lp", type=_list,
                    help="comma-separated belief models: paper-lp, lp, llm, or a class as "
                    "module:Class or path/to/file.py:Class (default: paper-lp,lp)")
@@ -112,6 +119,23 @@ def _default_study() -> Path:
     return default_study()
 
 
+def _simulate(args: argparse.Namespace) -> Path:
+    """The study that ``--robot`` asks for, simulated into OUT/study (kept for --resume)."""
+    from agents import make_policy
+
+    from ..data.simulate import simulate_study
+    from ..layouts import GRADED
+
+    if args.study:
+        raise OvercookedPOError("give either --study (a recorded study) or --robot (simulate "
+                                "one), not both")
+    if args.participants < 1:
+        raise OvercookedPOError(f"--participants {args.participants}: need at least 1")
+    make_policy(args.robot)  # an unknown robot fails here, before any work
+    return simulate_study(args.participants, GRADED, args.seed, Path(args.out) / "study",
+                          robot=args.robot, workers=args.workers, resume=args.resume)
+
+
 def _prepare(args: argparse.Namespace) -> tuple[SweepConfig, list]:
     """Check every setting before any work: views, models, the LLM server."""
     robot_views = _views(args.robot_views, "--robot-views")
@@ -144,7 +168,10 @@ def main(argv: list[str] | None = None) -> int:
     started = time.perf_counter()
     try:
         config, models = _prepare(args)
-        study_path = Path(args.study) if args.study else _default_study()
+        if args.robot:
+            study_path = _simulate(args)
+        else:
+            study_path = Path(args.study) if args.study else _default_study()
         study = load_study(study_path, verify=False)
     except OvercookedPOError as e:
         print(f"{PROG}: error: {e}", file=sys.stderr)
