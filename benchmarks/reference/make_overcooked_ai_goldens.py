@@ -3,7 +3,7 @@
 Run with the reference virtual environment (see README.md beside this file), never with the
 project's own environment::
 
-    /work/ref-venv/bin/python benchmarks/reference/make_overcooked_ai_goldens.py
+    ~/overcooked-ai-ref/bin/python benchmarks/reference/make_overcooked_ai_goldens.py
 
 It writes ``tests/data/overcooked_ai_golden.json.gz``: gzip-compressed JSON of the form::
 
@@ -1289,7 +1289,7 @@ def main(argv=None):
         )
         data = {
             "generator": {
-                "command": "/work/ref-venv/bin/python benchmarks/reference/make_overcooked_ai_goldens.py"
+                "command": "~/overcooked-ai-ref/bin/python benchmarks/reference/make_overcooked_ai_goldens.py"
                 + ("" if args.steps == 150 else f" --steps {args.steps}")
                 + ("" if args.seed == 2024 else f" --seed {args.seed}"),
                 "overcooked_ai_version": OVERCOOKED_AI_VERSION,

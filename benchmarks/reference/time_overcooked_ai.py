@@ -2,7 +2,7 @@
 
 Run with the reference virtual environment (see README.md beside this file)::
 
-    /work/ref-venv/bin/python benchmarks/reference/time_overcooked_ai.py \
+    ~/overcooked-ai-ref/bin/python benchmarks/reference/time_overcooked_ai.py \
         --layout cramped_room --actions actions.json --horizon 400 --repeat 5
 
 Inputs:
