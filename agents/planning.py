@@ -23,9 +23,9 @@ from __future__ import annotations
 
 import heapq
 from collections import deque
-from collections.abc import Collection, Iterable
+from collections.abc import Collection, Iterable, Sequence
 from dataclasses import dataclass, field
-from typing import NamedTuple
+from typing import Any, NamedTuple
 from weakref import WeakKeyDictionary
 
 import networkx as nx
@@ -366,15 +366,7 @@ def world_from_state(layout: Layout, state: GameState) -> World:
             pots[pos] = _soup_pot(obj.ingredients, obj.cooking_tick, obj.cook_time)
         else:
             loose.setdefault(obj.kind, []).append(pos)
-    players = state.players
-    return World(
-        state.timestep,
-        tuple(p.position for p in players),
-        tuple(p.orientation for p in players),
-        tuple(None if p.held is None else p.held.kind for p in players),
-        loose,
-        pots,
-    )
+    return _world(state.timestep, state.players, loose, pots)
 
 
 def world_from_belief(
@@ -407,9 +399,14 @@ def world_from_belief(
                 pots[pos] = Pot(ingredients, "ready")
             elif ingredients:
                 pots[pos] = Pot(ingredients, "idle")
-    players = observation.players
+    return _world(observation.timestep, observation.players, loose, pots)
+
+
+def _world(timestep: int, players: Sequence[Any], loose: dict[str, list[Pos]],
+           pots: dict[Pos, Pot]) -> World:
+    """A World from players (the state's or an observation's: position, orientation, held)."""
     return World(
-        observation.timestep,
+        timestep,
         tuple(p.position for p in players),
         tuple(p.orientation for p in players),
         tuple(None if p.held is None else p.held.kind for p in players),
