@@ -220,3 +220,11 @@ def test_unknown_layout_lists_known_ones():
         load("kitchen_of_doom")
     assert "cramped_room" in str(err.value) and "RSMM3" in str(err.value)
     assert "study_round1" in str(err.value)
+
+
+def test_a_users_kitchen_file_is_read_again_after_it_changes(tmp_path):
+    path = tmp_path / "mine.kitchen"
+    path.write_text("horizon: 100\ngrid:\nXXPXX\nX1 2S\nXXXXX\n")
+    assert load(path).horizon == 100
+    path.write_text("horizon: 200\ngrid:\nXXPXX\nX1 2S\nXXXXX\n")
+    assert load(path).horizon == 200

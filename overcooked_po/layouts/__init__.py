@@ -95,7 +95,7 @@ def aliases() -> dict[str, str]:
     """Alias -> built-in name (e.g. ``study_round1`` -> ``RSMM3``)."""
     out = {}
     for name in _builtin_files():
-        for alias in _load_file(_builtin_files()[name]).aliases:
+        for alias in _load_builtin(_builtin_files()[name]).aliases:
             out[alias] = name
     return out
 
@@ -106,8 +106,7 @@ def names() -> list[str]:
     return [n for n in files if n.startswith("RSMM")] + [n for n in CLASSIC if n in files]
 
 
-@cache
-def _load_file(path: Path) -> Layout:
+def _read_file(path: Path) -> Layout:
     if path.suffix == ".layout":
         from ..compat.overcooked_ai import load_layout
 
@@ -117,6 +116,10 @@ def _load_file(path: Path) -> Layout:
     except OSError as e:
         raise LayoutError(f"cannot read kitchen file {str(path)!r}: {e.strerror}") from None
     return parse_kitchen(text, str(path))
+
+
+#: Built-in layouts are read once; a user's file is read again on every load (it may change).
+_load_builtin = cache(_read_file)
 
 
 def load(name_or_path: str | os.PathLike | Layout, **overrides: Any) -> Layout:
@@ -135,11 +138,11 @@ def load(name_or_path: str | os.PathLike | Layout, **overrides: Any) -> Layout:
             lowered = {n.lower(): n for n in [*files, *aliases()]}
             name = aliases().get(lowered.get(key.lower(), ""), lowered.get(key.lower(), name))
         if name in files:
-            layout = _load_file(files[name])
+            layout = _load_builtin(files[name])
         else:
             path = Path(key)
             if path.suffix in (".kitchen", ".layout") and path.exists():
-                layout = _load_file(path.resolve())
+                layout = _read_file(path)
             else:
                 known = ", ".join(names())
                 alias_list = ", ".join(f"{a} ({n})" for a, n in aliases().items())
