@@ -2,11 +2,14 @@
 
 from .errors import (
     ActionError,
+    CheckpointError,
     LayoutError,
     ObservationError,
+    OutputError,
     OvercookedPOError,
     QuestionError,
     RegistryError,
+    SeedError,
     StateError,
     ViewError,
 )
@@ -39,11 +42,11 @@ from .state import (
 )
 
 __all__ = [
-    "ACTION_NAMES", "ActionError", "DEFAULT_SHAPING", "EAST", "EVENT_KINDS", "Event",
-    "GameState", "INGREDIENTS", "INTERACT", "Item", "Layout", "LayoutError", "NORTH",
+    "ACTION_NAMES", "ActionError", "CheckpointError", "DEFAULT_SHAPING", "EAST", "EVENT_KINDS",
+    "Event", "GameState", "INGREDIENTS", "INTERACT", "Item", "Layout", "LayoutError", "NORTH",
     "N_ACTIONS", "OBJECT_KINDS", "ORIENTATIONS", "ORIENTATION_NAMES", "Obj",
-    "ObservationError", "OvercookedPOError", "Player", "Pos", "QuestionError", "RegistryError",
-    "SOUTH", "STAY", "STUDY_SETTINGS", "StateError", "ViewError", "WEST", "all_recipes",
-    "check_joint_action", "deliverable_soups", "make_layout", "recipe", "rewards_by_agent",
-    "step",
+    "ObservationError", "OutputError", "OvercookedPOError", "Player", "Pos", "QuestionError",
+    "RegistryError", "SOUTH", "STAY", "STUDY_SETTINGS", "SeedError", "StateError", "ViewError",
+    "WEST", "all_recipes", "check_joint_action", "deliverable_soups", "make_layout", "recipe",
+    "rewards_by_agent", "step",
 ]

@@ -31,3 +31,15 @@ class QuestionError(OvercookedPOError):
 
 class RegistryError(OvercookedPOError):
     """An unknown agent, tracker or model name, or a ``module:Class`` that does not load."""
+
+
+class SeedError(OvercookedPOError):
+    """A seed that is not a non-negative whole number (or None)."""
+
+
+class CheckpointError(OvercookedPOError):
+    """A policy checkpoint that is corrupt, foreign, or would run code when loaded."""
+
+
+class OutputError(OvercookedPOError):
+    """An output folder that cannot be used: not writable, full, or locked by another run."""
