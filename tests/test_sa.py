@@ -346,7 +346,8 @@ def test_pot_questions_pick_the_leftmost_and_rightmost_pots():
     b = belief_of(rsmm1, rsmm1.initial_state())
     assert answer(("pot_status", "leftmost"), b).fact.pot == (0, 1)
     assert answer(("pot_status", "rightmost"), b).fact.pot == (1, 0)
-    column = make_layout("column", ["XXPXX", "X1 2X", "XXPXX"])  # equal x: smaller y wins
+    column = make_layout("column", ["XXPXX", "X1 2X", "XXPXX"],  # equal x: smaller y wins
+                         allow_undeliverable=True)
     b = belief_of(column, column.initial_state())
     assert answer(("pot_status", "rightmost"), b).fact.pot == (2, 0)
 

@@ -9,6 +9,12 @@ Two file formats load:
   comment line. Values are JSON (``true``, ``50``, ``[["onion", "onion", "onion"]]``) or plain
   text; ``aliases`` is comma-separated and ``start_facing`` lists one of N/S/E/W per player.
 * ``.layout``, Overcooked-AI's format (a Python dict literal, read without ``eval``).
+
+Both go through the same checks (:class:`~overcooked_po.core.layout.Layout`'s): a file must be
+UTF-8 text of at most 1 MiB; unknown or repeated keys, values of the wrong type or range, and
+kitchens without a pot or serving station (unless ``allow_undeliverable: true``) raise
+``LayoutError`` naming the file, the line, the setting (or grid row and column) and what is
+valid.
 """
 
 from __future__ import annotations
@@ -20,11 +26,13 @@ from pathlib import Path
 from typing import Any
 
 from ..core.errors import LayoutError
-from ..core.layout import Layout, make_layout
+from ..core.layout import Layout, LongNumber, SettingError, located, make_layout
 from ..core.state import EAST, NORTH, SOUTH, WEST
 
 LAYOUT_DIR = Path(__file__).resolve().parent
 FACINGS = {"N": NORTH, "S": SOUTH, "E": EAST, "W": WEST}
+#: Largest kitchen or layout file that loads (bytes).
+MAX_FILE_BYTES = 1 << 20
 
 #: The study's four graded kitchens, in the order they were played.
 GRADED = ("RSMM3", "RSMM4", "RSMM5", "RSMM6")
@@ -36,53 +44,113 @@ CLASSIC = (
     "forced_coordination",
     "counter_circuit_o_1order",
 )
+#: Settings a ``.kitchen`` file may give (``start_facing`` sets ``start_orientations``).
+KITCHEN_KEYS = tuple(
+    sorted({*Layout.__dataclass_fields__, "start_facing"} - {"terrain", "start_orientations"})
+)
+_TEXT_KEYS = ("name", "description")
+
+
+def read_text(path: str | os.PathLike, what: str = "kitchen file") -> str:
+    """The text of a kitchen or layout file: UTF-8, no NUL bytes, at most 1 MiB."""
+    path = Path(path)
+    try:
+        with path.open("rb") as f:
+            data = f.read(MAX_FILE_BYTES + 1)
+    except OSError as e:
+        raise LayoutError(f"cannot read {what} {str(path)!r}: {e.strerror}") from None
+    if len(data) > MAX_FILE_BYTES:
+        raise LayoutError(f"{path}: larger than {MAX_FILE_BYTES} bytes; not a {what}")
+    nul = data.find(b"\0")
+    if nul >= 0:
+        raise LayoutError(f"{path}: binary data (a NUL byte at offset {nul}); not a {what}")
+    try:
+        return data.decode("utf-8-sig")
+    except UnicodeDecodeError as e:
+        raise LayoutError(
+            f"{path}: not UTF-8 text (byte {data[e.start]:#04x} at offset {e.start}); a {what} "
+            "is UTF-8 text"
+        ) from None
 
 
 def parse_kitchen(text: str, source: str = "<string>") -> Layout:
-    """Parse the ``.kitchen`` text format (see the module docstring)."""
+    """Parse the ``.kitchen`` text format (see the module docstring).
+
+    Errors name ``source``, the line, and the setting or the grid row and column.
+    """
     settings: dict[str, Any] = {}
+    lines: dict[str, int] = {}
     rows: list[str] | None = None
+    row_lines: list[int] = []
     name = Path(source).stem if source != "<string>" else "custom"
-    for lineno, raw in enumerate(text.splitlines(), 1):
-        line = raw.rstrip("\n")
+    for lineno, line in enumerate(text.splitlines(), 1):
         if rows is not None:
             if line.strip():
                 rows.append(line.rstrip())
+                row_lines.append(lineno)
             continue
         if not line.strip() or line.lstrip().startswith("#"):
             continue
+        where = f"{source}, line {lineno}"
         key, sep, value = line.partition(":")
         key, value = key.strip(), value.strip()
         if not sep:
-            raise LayoutError(f"{source}, line {lineno}: expected 'key: value' or 'grid:', got "
-                              f"{line!r}")
+            raise LayoutError(f"{where}: expected 'key: value' or 'grid:', got {line!r}")
         if key == "grid":
+            if value:
+                raise LayoutError(f"{where}: 'grid:' takes no value; the rows follow it, one a "
+                                  f"line (got {value!r})")
             rows = []
-        elif key == "name":
-            name = value
-        elif key == "aliases":
-            settings["aliases"] = tuple(a.strip() for a in value.split(",") if a.strip())
+            continue
+        if key not in KITCHEN_KEYS:
+            raise SettingError(f"{where}: unknown setting {key!r}; known: "
+                               f"{', '.join(KITCHEN_KEYS)}, grid", key)
+        target = "start_orientations" if key == "start_facing" else key
+        if target in lines:
+            raise SettingError(f"{where}: {key!r} is already set on line {lines[target]}", key)
+        lines[target] = lineno
+        if key == "aliases":
+            settings[key] = tuple(a.strip() for a in value.split(",") if a.strip())
         elif key == "start_facing":
-            try:
-                settings["start_orientations"] = tuple(FACINGS[f.upper()] for f in value.split())
-            except KeyError:
-                raise LayoutError(f"{source}, line {lineno}: start_facing {value!r} must list "
-                                  "N, S, E or W for each player") from None
+            facings = value.split()
+            if not facings or any(f.upper() not in FACINGS for f in facings):
+                raise SettingError(f"{where}: start_facing {value!r} must list N, S, E or W "
+                                   "for each player", target)
+            settings[target] = tuple(FACINGS[f.upper()] for f in facings)
         else:
-            settings[key] = _value(value)
+            settings[key] = _value(value, key, where)
     if not rows:
         raise LayoutError(f"{source}: no 'grid:' section with rows")
-    for key in ("all_orders", "bonus_orders"):
-        if key in settings:
-            settings[key] = tuple(tuple(r) for r in settings[key])
-    return make_layout(name, rows, **settings)
-
-
-def _value(text: str) -> Any:
+    if "name" in settings:
+        name = settings.pop("name")
     try:
-        return json.loads(text)
-    except json.JSONDecodeError:
+        return make_layout(name, rows, **settings)
+    except SettingError as e:
+        if e.row is not None and e.key in ("grid", "terrain") and e.row < len(row_lines):
+            raise located(e, f"{source}, line {row_lines[e.row]}") from None
+        if e.key in lines:
+            raise located(e, f"{source}, line {lines[e.key]}") from None
+        raise located(e, source) from None
+    except LayoutError as e:
+        raise located(e, source) from None
+
+
+def _parse_int(digits: str) -> int | LongNumber:
+    return int(digits) if len(digits) <= 1000 else LongNumber(digits)
+
+
+def _value(text: str, key: str, where: str) -> Any:
+    try:
+        value = json.loads(text, parse_int=_parse_int)
+    except json.JSONDecodeError as e:
+        if text.startswith(("[", "{")):
+            raise SettingError(f"{where}: {key} is not valid JSON: {e}", key) from None
         return text
+    except RecursionError:
+        raise SettingError(f"{where}: {key} is nested too deeply", key) from None
+    if key in _TEXT_KEYS and not isinstance(value, str):
+        return text
+    return value
 
 
 @cache
@@ -111,11 +179,7 @@ def _read_file(path: Path) -> Layout:
         from ..compat.overcooked_ai import load_layout
 
         return load_layout(path)
-    try:
-        text = path.read_text()
-    except OSError as e:
-        raise LayoutError(f"cannot read kitchen file {str(path)!r}: {e.strerror}") from None
-    return parse_kitchen(text, str(path))
+    return parse_kitchen(read_text(path), str(path))
 
 
 #: Built-in layouts are read once; a user's file is read again on every load (it may change).
@@ -141,7 +205,7 @@ def load(name_or_path: str | os.PathLike | Layout, **overrides: Any) -> Layout:
             layout = _load_builtin(files[name])
         else:
             path = Path(key)
-            if path.suffix in (".kitchen", ".layout") and path.exists():
+            if path.suffix in (".kitchen", ".layout"):
                 layout = _read_file(path)
             else:
                 known = ", ".join(names())
@@ -153,4 +217,7 @@ def load(name_or_path: str | os.PathLike | Layout, **overrides: Any) -> Layout:
     return layout.replace(**overrides) if overrides else layout
 
 
-__all__ = ["CLASSIC", "GRADED", "LAYOUT_DIR", "aliases", "load", "names", "parse_kitchen"]
+__all__ = [
+    "CLASSIC", "GRADED", "KITCHEN_KEYS", "LAYOUT_DIR", "aliases", "load", "names", "parse_kitchen",
+    "read_text",
+]
