@@ -412,7 +412,7 @@ def test_gym_make_and_defaults():
     assert obs.shape == (27, 4, 5) and env.observation_space.contains(obs)
     assert set(info) == INFO_KEYS | {"partner_action"} and info["agent_index"] == 0
     obs, reward, terminated, truncated, info = env.step(STAY)
-    assert info["partner_action"] == STAY  # the default partner, "stay" until A* is registered
+    assert 0 <= info["partner_action"] < 6  # the default partner, the A* robot
     assert reward == 0.0 and not terminated and not truncated
     assert env.unwrapped.par.views["agent_0"].kind == "O"
 
@@ -462,16 +462,6 @@ def test_partner_by_object_and_by_name():
     assert len(actions) > 3
     with pytest.raises(overcooked_po.core.RegistryError, match="nobody"):
         OvercookedPOEnv(partner="nobody")
-
-
-def test_default_partner_falls_back_when_not_registered(monkeypatch):
-    from overcooked_po.envs import gym_env
-
-    monkeypatch.setattr(gym_env, "DEFAULT_PARTNER", "not_registered_yet")
-    with pytest.warns(UserWarning, match="not_registered_yet"):
-        env = OvercookedPOEnv("cramped_room")
-    env.reset(seed=0)
-    assert env.step(STAY)[4]["partner_action"] == STAY
 
 
 def test_learner_seat_random_covers_both_seats_and_is_seeded():

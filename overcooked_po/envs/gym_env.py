@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import os
-import warnings
 from collections.abc import Mapping, Sequence
 from typing import Any
 
@@ -12,13 +11,18 @@ import numpy as np
 
 from ..core.errors import LayoutError, OvercookedPOError, RegistryError, StateError
 from ..core.layout import Layout
+from ..core.rules import N_ACTIONS
 from ..visibility import USER_VIEW, ViewLike
-from .parallel import RENDER_MODES, OvercookedPOParallelEnv, _action_index
+from .parallel import (
+    RENDER_MODES,
+    OvercookedPOParallelEnv,
+    _action_index,
+    check_seed,
+    show,
+)
 
-#: The partner used when none is given (the A* robot once it is registered as "astar").
-DEFAULT_PARTNER = "stay"
-#: The partner used when DEFAULT_PARTNER is not registered.
-FALLBACK_PARTNER = "stay"
+#: The partner used when none is given: the A* robot (``agents.AStarRobot``).
+DEFAULT_PARTNER = "astar"
 
 _SEED_BOUND = 2**63
 
@@ -55,16 +59,22 @@ class OvercookedPOEnv(gymnasium.Env):
     Arguments:
         layout: a built-in name, a ``.kitchen``/``.layout`` path, or a ``Layout``.
         view: the learner's view (``"D4"``, ``"O9"``, ``"full"``, ``"V3+los"``, ...).
-        partner: a registered policy name, a policy object, or one of these per partner seat;
-            None means :data:`DEFAULT_PARTNER`.
+        partner: a registered policy name, a policy object, a policy class (built with
+            ``partner_kwargs``), or one of these per partner seat; None means
+            :data:`DEFAULT_PARTNER`, the A* robot.
         learner_seat: the learner's agent index, or ``"random"`` for a seat drawn per reset
             from this env's RNG.
         partner_view: the partners' view (default ``"D4"``).
         horizon: episode length in ticks (default: the layout's).
         obs_type: ``"grid"`` or ``"symbolic"``.
-        render_mode: None, ``"rgb_array"`` or ``"human"``.
+        render_mode: None, ``"rgb_array"`` or ``"human"`` (needs pygame, the ``render`` extra).
         line_of_sight: occlusion by the terrain for every view.
-        partner_kwargs: keyword arguments for ``make_policy`` when partners are given by name.
+        partner_kwargs: keyword arguments for ``make_policy`` when partners are given by name
+            or class.
+
+    Bad arguments raise an ``OvercookedPOError``: ``RegistryError`` for a partner that is not a
+    policy, ``SeedError`` for a bad seed, ``StateError`` for bad reset options, ``ActionError``
+    naming the agent for a bad action (learner's or partner's); nothing changes then.
     """
 
     metadata = {"render_modes": list(RENDER_MODES), "render_fps": 10}
@@ -102,9 +112,13 @@ class OvercookedPOEnv(gymnasium.Env):
         self.learner_seat = learner_seat if learner_seat == "random" else int(learner_seat)
         self.view = view
         self.partner_view = partner_view
-        self.partners = _make_partners(partner, n - 1, dict(partner_kwargs or {}))
+        self.partners = _make_partners(partner, n - 1, partner_kwargs)
         self.render_mode = render_mode
-        self.metadata = {**type(self).metadata, "render_fps": self.par.layout.fps}
+        self.metadata = {
+            **type(self).metadata,
+            "render_fps": self.par.layout.fps,
+            "render_modes": self.par.metadata["render_modes"],
+        }
         self.observation_space = self.par.observation_space("agent_0")
         self.action_space = gymnasium.spaces.Discrete(6)
         self.seat = 0 if self.learner_seat == "random" else self.learner_seat
@@ -129,13 +143,19 @@ class OvercookedPOEnv(gymnasium.Env):
     ) -> tuple[Any, dict[str, Any]]:
         """Start an episode. Same seed, same episode (seat, partners' seeds and all).
 
-        ``options`` go to the parallel env's ``reset`` (e.g. ``{"state": GameState}``).
+        ``seed``: None or a whole number >= 0 (``SeedError`` otherwise). ``options`` go to the
+        parallel env's ``reset`` (e.g. ``{"state": GameState}``). A refused reset changes
+        nothing.
         """
+        seed = check_seed(seed)
+        state = self.par.start_state(options)  # refuses bad options before anything changes
         super().reset(seed=seed)
         rng = self.np_random
         if self.learner_seat == "random":
             self._set_seat(int(rng.integers(self.par.layout.n_players)))
-        obs, infos = self.par.reset(seed=int(rng.integers(_SEED_BOUND)), options=options)
+        obs, infos = self.par.reset(
+            seed=int(rng.integers(_SEED_BOUND)), options={"state": state}
+        )
         for policy in self.partners:
             policy.reset(int(rng.integers(_SEED_BOUND)))
         self._last = (obs, infos)
@@ -151,13 +171,18 @@ class OvercookedPOEnv(gymnasium.Env):
             raise StateError("call reset() before step()")
         if not self.par.agents:
             raise StateError("the episode is over (terminated or truncated); call reset()")
-        actions = {self.learner: _action_index(self.learner, action)}
+        if action.__class__ is not int or not 0 <= action < N_ACTIONS:
+            action = _action_index(self.learner, action)
+        actions = {self.learner: action}
         obs, infos = self._last
         for agent, policy in zip(self.partner_agents, self.partners, strict=True):
-            actions[agent] = policy.act(obs[agent], infos[agent])
+            a = policy.act(obs[agent], infos[agent])
+            if a.__class__ is not int or not 0 <= a < N_ACTIONS:
+                a = _action_index(agent, a)
+            actions[agent] = a
         obs, rewards, terminations, truncations, infos = self.par.step(actions)
         self._last = (obs, infos)
-        partner_actions = {a: int(actions[a]) for a in self.partner_agents}
+        partner_actions = {a: actions[a] for a in self.partner_agents}
         partner_action = (
             partner_actions[self.partner_agents[0]]
             if len(partner_actions) == 1
@@ -176,31 +201,41 @@ class OvercookedPOEnv(gymnasium.Env):
         self.par.close()
 
 
-def _make_partners(spec: Any, n: int, kwargs: dict[str, Any]) -> list[Any]:
-    """One policy per partner seat from a name, an object, or a sequence of them."""
-    from agents import make_policy, names
+def _make_partners(spec: Any, n: int, kwargs: Any) -> list[Any]:
+    """One policy per partner seat from a name, a class, an object, or a sequence of them
+    (names and classes are built with ``kwargs``, once per seat)."""
+    from agents import make_policy
 
     if spec is None:
         spec = DEFAULT_PARTNER
-        if spec not in names():
-            warnings.warn(
-                f"default partner {spec!r} is not registered; using {FALLBACK_PARTNER!r}",
-                stacklevel=3,
-            )
-            spec = FALLBACK_PARTNER
-    if isinstance(spec, Sequence) and not isinstance(spec, str):
+    if kwargs is None:
+        kwargs = {}
+    elif not isinstance(kwargs, Mapping) or not all(isinstance(k, str) for k in kwargs):
+        raise RegistryError(
+            f"partner_kwargs {show(kwargs)} must be a dict of keyword arguments (or None)"
+        )
+    if isinstance(spec, (str, type)):
+        specs = [spec] * n
+    elif isinstance(spec, Sequence):
         specs = list(spec)
         if len(specs) != n:
             raise RegistryError(
                 f"{len(specs)} partners given for {n} partner seat(s); give one per seat"
             )
-    elif isinstance(spec, str):
-        specs = [spec] * n
     else:
         if n != 1:
             raise RegistryError(
                 f"one partner object given for {n} partner seats; give a list with one "
-                "policy per seat, or a policy name"
+                "policy per seat, or a policy name or class"
             )
         specs = [spec]
-    return [make_policy(s, **kwargs) if isinstance(s, str) else make_policy(s) for s in specs]
+    buildable = [isinstance(s, (str, type)) for s in specs]
+    if kwargs and not any(buildable):
+        raise RegistryError(
+            f"partner_kwargs {show(kwargs)} apply to partners given by name or class; "
+            f"the partner {show(specs[0])} is already built"
+        )
+    return [
+        make_policy(s, **kwargs) if b else make_policy(s)
+        for s, b in zip(specs, buildable, strict=True)
+    ]

@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+import importlib.util
+import operator
 import os
+import warnings
 from collections.abc import Mapping
 from typing import Any
 
@@ -10,11 +13,13 @@ import gymnasium
 import numpy as np
 from pettingzoo import ParallelEnv
 
+from ..core.checks import check_state
 from ..core.errors import (
     ActionError,
     LayoutError,
     ObservationError,
     OvercookedPOError,
+    SeedError,
     StateError,
     ViewError,
 )
@@ -39,6 +44,10 @@ OBS_TYPES = ("grid", "symbolic")
 RENDER_MODES = ("human", "rgb_array")
 #: Events after which the number of soups that can still be delivered may have changed.
 SUPPLY_EVENTS = frozenset({"potted", "cook_start", "plated", "delivered"})
+#: The keys ``reset(options=...)`` understands.
+RESET_OPTIONS = ("state",)
+#: Seeds are whole numbers below this bound (numpy's ``SeedSequence`` takes 128 bits).
+SEED_LIMIT = 2**128
 _ACTION_MASK = np.ones(N_ACTIONS, np.int8)
 
 
@@ -90,14 +99,16 @@ class OvercookedPOParallelEnv(ParallelEnv):
         horizon: episode length in ticks (default: the layout's, 930 for the graded study
             kitchens, 600 for the practice kitchens, 400 for the classic ones).
         obs_type: ``"grid"`` or ``"symbolic"``.
-        render_mode: None, ``"rgb_array"`` or ``"human"`` (pygame).
+        render_mode: None, ``"rgb_array"`` or ``"human"`` (pygame, the ``render`` extra;
+            ``metadata["render_modes"]`` lists ``"human"`` only where pygame is installed).
         line_of_sight: switch on occlusion by the terrain for every view (like ``"D4+los"``).
 
     ``reset(seed=..., options={"state": GameState})`` may start from a given state of the
-    layout. The game itself draws no random numbers; ``np_random`` (a numpy Generator seeded by
-    ``reset``) is there for wrappers that need the episode's randomness. ``state()`` is the
-    full-state tensor (``state_space``: the lossless channels from agent_0's perspective,
-    nothing hidden); ``game_state`` the true ``GameState``; ``set_views`` changes the views.
+    layout (checked by ``core.checks.check_state``). The game itself draws no random numbers;
+    ``np_random`` (a numpy Generator seeded by ``reset``) is there for wrappers that need the
+    episode's randomness. ``state()`` is the full-state tensor (``state_space``: the lossless
+    channels from agent_0's perspective, nothing hidden); ``game_state`` the true
+    ``GameState``; ``set_views`` changes the views.
     """
 
     metadata = {
@@ -130,10 +141,15 @@ class OvercookedPOParallelEnv(ParallelEnv):
         self.obs_type = obs_type
         if render_mode is not None and render_mode not in RENDER_MODES:
             raise OvercookedPOError(
-                f"unknown render_mode {render_mode!r}; valid: None, {', '.join(RENDER_MODES)}"
+                f"unknown render_mode {show(render_mode)}; valid: None, {', '.join(RENDER_MODES)}"
             )
+        if render_mode == "human":
+            from ..render.window import import_pygame
+
+            import_pygame()  # without pygame: an error that says how to install it
+        modes = render_modes()
         self.render_mode = render_mode
-        self.metadata = {**type(self).metadata, "render_fps": base.fps}
+        self.metadata = {**type(self).metadata, "render_fps": base.fps, "render_modes": modes}
         self.possible_agents: list[str] = [f"agent_{i}" for i in range(base.n_players)]
         self.agents: list[str] = []
         self._index = {a: i for i, a in enumerate(self.possible_agents)}
@@ -204,24 +220,59 @@ class OvercookedPOParallelEnv(ParallelEnv):
     def reset(
         self, seed: int | None = None, options: Mapping[str, Any] | None = None
     ) -> tuple[dict[str, Any], dict[str, dict[str, Any]]]:
-        """Start an episode; ``seed`` reseeds ``np_random``. ``options["state"]`` (a
-        ``GameState`` of this layout) starts from that state instead of the layout's start."""
+        """Start an episode; ``seed`` (None or a whole number >= 0) reseeds ``np_random``.
+        ``options["state"]`` (a ``GameState`` of this layout, timestep below the horizon)
+        starts from that state instead of the layout's start.
+
+        Raises ``SeedError`` for a bad seed and ``StateError`` for bad options or a state that
+        does not fit the layout; the env is then unchanged.
+        """
+        seed = check_seed(seed)
+        state = self.start_state(options)
         if seed is not None:
             self.np_random = np.random.default_rng(seed)
-        state = (options or {}).get("state")
-        if state is None:
-            state = self.layout.initial_state()
-        elif not isinstance(state, GameState) or len(state.players) != self.layout.n_players:
-            raise StateError(
-                f"options['state'] must be a GameState with {self.layout.n_players} players, "
-                f"got {state!r}"
-            )
         self._state = state
         self._loose_source = None
         self._deliverable = deliverable_soups(self.layout, state)
         self.agents = list(self.possible_agents)
         zeros = [0.0] * self.layout.n_players
         return self._observe([], zeros, zeros)
+
+    def start_state(self, options: Mapping[str, Any] | None) -> GameState:
+        """The state ``reset(options=options)`` starts from (a copy of ``options["state"]`` or
+        the layout's start); raises ``StateError`` for options that are not a dict or a state
+        that does not fit the layout. Unknown keys are ignored with a ``UserWarning`` naming
+        them (PettingZoo's and Gymnasium's API tests pass keys of their own)."""
+        if options is None:
+            return self.layout.initial_state()
+        known = ", ".join(map(repr, RESET_OPTIONS))
+        if not isinstance(options, Mapping):
+            raise StateError(f"reset options {show(options)} must be a dict (keys: {known})")
+        unknown = [show(k) for k in options if k not in RESET_OPTIONS]
+        if unknown:
+            warnings.warn(
+                f"unknown reset option(s) {', '.join(unknown)} ignored; known options: {known}",
+                UserWarning,
+                stacklevel=3,
+            )
+        state = options.get("state")
+        if state is None:
+            return self.layout.initial_state()
+        if isinstance(state, Mapping):
+            raise StateError(
+                "options['state'] is a dict; convert an Overcooked-AI state dict with "
+                "overcooked_po.compat.overcooked_ai.state_from_dict(d, layout)"
+            )
+        try:
+            check_state(self.layout, state)
+        except StateError as e:
+            raise StateError(f"options['state']: {e}") from None
+        if state.timestep >= self.horizon:
+            raise StateError(
+                f"options['state']: timestep {state.timestep} is not below the horizon "
+                f"({self.horizon} ticks)"
+            )
+        return state.copy()
 
     def step(
         self, actions: Mapping[str, Any]
@@ -261,29 +312,33 @@ class OvercookedPOParallelEnv(ParallelEnv):
         return obs, rewards, terminations, truncations, infos
 
     def _joint_action(self, actions: Mapping[str, Any]) -> tuple[int, ...]:
+        """The joint action of ``actions`` in agent order; raises ``ActionError``."""
         if not isinstance(actions, Mapping):
             raise ActionError(
-                f"actions {actions!r} must be a dict agent -> action for {self.agents}"
+                f"actions {show(actions)} must be a dict agent -> action for {self.agents}"
             )
-        if len(actions) != len(self.agents):
-            unknown = [a for a in actions if a not in self._index]
-            if unknown:
-                raise ActionError(
-                    f"action for unknown agent {unknown[0]!r}; agents: {self.possible_agents}"
-                )
         joint = []
-        for agent in self.agents:
-            try:
+        try:
+            for agent in self.agents:
                 a = actions[agent]
-            except KeyError:
-                raise ActionError(
-                    f"no action for agent {agent!r}; give one action 0..5 for each of "
-                    f"{self.agents}"
-                ) from None
-            if a.__class__ is not int or not 0 <= a < N_ACTIONS:
-                a = _action_index(agent, a)
-            joint.append(a)
+                if a.__class__ is not int or not 0 <= a < N_ACTIONS:
+                    a = _action_index(agent, a)
+                joint.append(a)
+        except KeyError:
+            self._refuse_keys(actions)
+        if len(actions) != len(joint):
+            self._refuse_keys(actions)
         return tuple(joint)
+
+    def _refuse_keys(self, actions: Mapping[str, Any]) -> None:
+        """Raise ``ActionError`` naming the live agents without an action and the keys that
+        are not live agents."""
+        live = set(self.agents)
+        problems = [f"no action for agent {a!r}" for a in self.agents if a not in actions]
+        problems += [f"action for unknown agent {show(k)}" for k in actions if k not in live]
+        raise ActionError(
+            f"{'; '.join(problems)}; give one action 0..5 for each of {self.agents}"
+        )
 
     def _observe(
         self, events: list[Event], sparse: list[float], shaped: list[float]
@@ -401,20 +456,57 @@ class OvercookedPOParallelEnv(ParallelEnv):
 
 
 def _action_index(agent: str, a: Any) -> int:
-    """The action index of ``a`` (an int, numpy integer or one-element integer array)."""
-    value: Any = a
-    if isinstance(a, np.ndarray) and a.size == 1 and a.dtype.kind in "iu":
-        value = a.reshape(()).item()
-    if isinstance(value, (bool, np.bool_)) or not hasattr(value, "__index__"):
-        value = None
-    else:
-        value = value.__index__()
+    """The action index of ``a`` (an int, numpy integer or one-element integer array);
+    raises ``ActionError`` naming ``agent`` for anything else or a value outside 0..5."""
+    value: Any = None
+    if isinstance(a, np.ndarray):
+        if a.size == 1 and a.dtype.kind in "iu":
+            value = a.reshape(()).item()
+    elif not isinstance(a, (bool, np.bool_)) and hasattr(a, "__index__"):
+        try:
+            value = operator.index(a)
+        except Exception:  # an __index__ that refuses, e.g. a tensor of several numbers
+            value = None
     if value is None or not 0 <= value < N_ACTIONS:
         raise ActionError(
-            f"action {a!r} for agent {agent!r} is invalid; valid actions are the integers 0..5 "
-            "(0 N, 1 S, 2 E, 3 W, 4 STAY, 5 INTERACT)"
+            f"action {show(a)} for agent {agent!r} is invalid; valid actions are the integers "
+            "0..5 (0 N, 1 S, 2 E, 3 W, 4 STAY, 5 INTERACT)"
         )
     return value
+
+
+def show(value: Any, limit: int = 80) -> str:
+    """``repr(value)`` cut to ``limit`` characters (huge numbers and arrays stay readable)."""
+    try:
+        text = repr(value)
+    except Exception:  # e.g. an int with more digits than Python will print
+        text = f"<{type(value).__name__}>"
+    return text if len(text) <= limit else f"{text[: limit - 3]}..."
+
+
+def check_seed(seed: Any) -> int | None:
+    """``seed`` as an int (None stays None); raises ``SeedError`` unless it is None or a whole
+    number ``0 <= seed < 2**128`` (numpy integers included; bools, floats, strings and arrays
+    are refused)."""
+    if seed is None:
+        return None
+    if isinstance(seed, (int, np.integer)) and not isinstance(seed, bool):
+        value = int(seed)
+        if 0 <= value < SEED_LIMIT:
+            return value
+    raise SeedError(
+        f"seed {show(seed)} is invalid; valid: None or a whole number 0 <= seed < 2**128"
+    )
+
+
+def render_modes() -> list[str]:
+    """The render modes this install supports: ``"human"`` needs pygame (the ``render``
+    extra), ``"rgb_array"`` numpy only."""
+    try:
+        found = importlib.util.find_spec("pygame") is not None
+    except ValueError:  # imported already, without a module spec
+        found = True
+    return list(RENDER_MODES) if found else ["rgb_array"]
 
 
 def parallel_env(

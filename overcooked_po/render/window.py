@@ -10,18 +10,25 @@ import numpy as np
 
 from overcooked_po.core.errors import OvercookedPOError
 
-__all__ = ["HumanWindow"]
+__all__ = ["HumanWindow", "PygameMissingError", "import_pygame"]
 
 INSTALL_HINT = 'pip install "overcooked_po[render]"'
 
 
-def _import_pygame() -> ModuleType:
+class PygameMissingError(OvercookedPOError, ModuleNotFoundError):
+    """pygame (the ``render`` extra) is needed, e.g. for ``render_mode="human"``, but missing."""
+
+
+def import_pygame() -> ModuleType:
+    """The pygame module; raises :class:`PygameMissingError` (an ``ImportError``) saying how to
+    install it when it is missing."""
     os.environ.setdefault("PYGAME_HIDE_SUPPORT_PROMPT", "1")
     try:
         import pygame
     except ImportError as e:
-        raise ModuleNotFoundError(
-            f"HumanWindow needs pygame, which is not installed; install it with {INSTALL_HINT}"
+        raise PygameMissingError(
+            "human rendering (HumanWindow, render_mode='human') needs pygame, which is not "
+            f"installed; install it with {INSTALL_HINT}"
         ) from e
     return pygame
 
@@ -48,7 +55,7 @@ class HumanWindow:
             raise OvercookedPOError(f"window scale {scale!r} must be > 0")
         if fps is not None and not fps > 0:
             raise OvercookedPOError(f"window fps {fps!r} must be > 0 (or None: no waiting)")
-        self._pg = _import_pygame()
+        self._pg = import_pygame()
         self._pg.display.init()
         self.title = title
         self.scale = float(scale)
