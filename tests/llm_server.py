@@ -10,24 +10,34 @@ The requested model name selects a scripted behaviour:
   then answers;
 * ``slow``: waits ``slow_s`` seconds before answering;
 * ``no-option`` / ``two-options``: a reply naming no option / the first two options;
-* ``broken``: HTTP 200 with a body that is not JSON;
-* ``server-error``: HTTP 500 every time.
+* ``broken``: HTTP 200 with a body that is not JSON; ``html``: HTTP 200 with an HTML page;
+  ``no-choices``: a chat completion without choices;
+* ``server-error``: HTTP 500 every time; ``always-429``: HTTP 429 every time;
+* ``echo-error``: HTTP 400 whose message repeats the request's path and ``Authorization``;
+* ``hang``: reads the request and never answers (until the server stops);
+* ``drop``: reads the request and closes the connection without a reply.
 
-Any other model name gets a 404 like OpenAI's. ``chat_requests`` counts the chat requests
-received and ``max_in_flight`` the most served at once.
+Any other model name gets a 404 like OpenAI's. With ``api_key`` every request without that
+bearer key gets a 401. ``chat_requests`` counts the chat requests received, ``max_in_flight``
+the most served at once, ``prompt_tokens`` the prompt tokens reported in replies, and
+``requests`` lists ``(method, path, Authorization header)`` of every request.
+
+:class:`SilentServer` accepts connections and never reads or answers them; connecting to a
+:class:`FullServer` times out; nothing listens on :func:`free_port`.
 """
 
 from __future__ import annotations
 
 import hashlib
 import json
+import socket
 import threading
 import time
 from collections.abc import Callable
 from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
 
 MODELS = ("test-model", "rate-limited", "slow", "no-option", "two-options", "broken",
-          "server-error")
+          "html", "no-choices", "server-error", "always-429", "echo-error", "hang", "drop")
 
 
 def prompt_options(prompt: str) -> list[str]:
@@ -50,11 +60,16 @@ def first_option(prompt: str, options: list[str]) -> str:
 class FakeLLMServer:
     """The server; use as a context manager. ``base_url`` is what the client needs."""
 
-    def __init__(self, choose: Callable[[str, list[str]], str] = first_option) -> None:
+    def __init__(self, choose: Callable[[str, list[str]], str] = first_option,
+                 api_key: str | None = None) -> None:
         self.choose = choose
+        self.api_key = api_key
         self.slow_s = 2.0
         self.chat_requests = 0
         self.max_in_flight = 0
+        self.prompt_tokens = 0
+        self.requests: list[tuple[str, str, str | None]] = []
+        self.released = threading.Event()
         self._in_flight = 0
         self._seen: set[str] = set()
         self._lock = threading.Lock()
@@ -73,6 +88,7 @@ class FakeLLMServer:
         return self
 
     def __exit__(self, *exc: object) -> None:
+        self.released.set()
         self._httpd.shutdown()
         self._httpd.server_close()
 
@@ -114,7 +130,18 @@ def _handler(server: FakeLLMServer) -> type[BaseHTTPRequestHandler]:
             self._send(status, {"error": {"message": message, "type": "test", "code": status}},
                        headers)
 
+        def _authorized(self) -> bool:
+            auth = self.headers.get("Authorization")
+            with server._lock:
+                server.requests.append((self.command, self.path, auth))
+            if server.api_key is None or auth == f"Bearer {server.api_key}":
+                return True
+            self._error(401, "Incorrect API key provided")
+            return False
+
         def do_GET(self) -> None:
+            if not self._authorized():
+                return
             if self.path.rstrip("/") == "/v1/models":
                 self._send(200, {"object": "list", "data": [
                     {"id": m, "object": "model", "created": 0, "owned_by": "test"}
@@ -125,7 +152,9 @@ def _handler(server: FakeLLMServer) -> type[BaseHTTPRequestHandler]:
 
         def do_POST(self) -> None:
             body = json.loads(self.rfile.read(int(self.headers["Content-Length"])))
-            if self.path != "/v1/chat/completions":
+            if not self._authorized():
+                return
+            if self.path.split("?")[0] != "/v1/chat/completions":
                 self._error(404, f"no route {self.path}")
                 return
             server.enter()
@@ -143,6 +172,32 @@ def _handler(server: FakeLLMServer) -> type[BaseHTTPRequestHandler]:
             if model == "server-error":
                 self._error(500, "internal error")
                 return
+            if model == "always-429":
+                self._error(429, "rate limit reached", {"retry-after-ms": "10"})
+                return
+            if model == "echo-error":
+                self._error(400, f"bad request to {self.path} with "
+                            f"{self.headers.get('Authorization')}")
+                return
+            if model == "hang":
+                server.released.wait()
+                return
+            if model == "drop":
+                self.connection.shutdown(socket.SHUT_RDWR)
+                self.close_connection = True
+                return
+            if model == "html":
+                data = b"<html><body>Welcome</body></html>"
+                self.send_response(200)
+                self.send_header("Content-Type", "text/html")
+                self.send_header("Content-Length", str(len(data)))
+                self.end_headers()
+                self.wfile.write(data)
+                return
+            if model == "no-choices":
+                self._send(200, {"id": "chatcmpl-test", "object": "chat.completion",
+                                 "created": 0, "model": model, "choices": []})
+                return
             if model == "rate-limited" and server.first_sight(prompt):
                 self._error(429, "rate limit reached", {"retry-after-ms": "10"})
                 return
@@ -158,6 +213,8 @@ def _handler(server: FakeLLMServer) -> type[BaseHTTPRequestHandler]:
                 text = f"Either {options[0]} or {options[1]}."
             else:
                 text = f"The answer is: {server.choose(prompt, options)}."
+            with server._lock:
+                server.prompt_tokens += len(prompt) // 4
             self._send(200, {
                 "id": "chatcmpl-test", "object": "chat.completion", "created": 0, "model": model,
                 "choices": [{"index": 0, "finish_reason": "stop",
@@ -168,3 +225,52 @@ def _handler(server: FakeLLMServer) -> type[BaseHTTPRequestHandler]:
             })
 
     return Handler
+
+
+class SilentServer:
+    """A listening socket on 127.0.0.1 that never accepts: connections complete (the kernel
+    queues them) and no byte is ever read or sent. Use as a context manager."""
+
+    def __init__(self) -> None:
+        self._sock = socket.socket()
+        self._sock.bind(("127.0.0.1", 0))
+        self._sock.listen(64)
+
+    @property
+    def base_url(self) -> str:
+        return f"http://127.0.0.1:{self._sock.getsockname()[1]}/v1"
+
+    def __enter__(self) -> SilentServer:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self._sock.close()
+
+
+def free_port() -> int:
+    """A local port nothing listens on (connections to it are refused)."""
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+class FullServer:
+    """A listening socket whose accept queue is full (Linux drops the handshake of any
+    further connection), so that connecting to it times out. Use as a context manager."""
+
+    def __init__(self) -> None:
+        self._sock = socket.socket()
+        self._sock.bind(("127.0.0.1", 0))
+        self._sock.listen(0)
+        self._queued = socket.create_connection(self._sock.getsockname())
+
+    @property
+    def base_url(self) -> str:
+        return f"http://127.0.0.1:{self._sock.getsockname()[1]}/v1"
+
+    def __enter__(self) -> FullServer:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self._queued.close()
+        self._sock.close()

@@ -36,6 +36,7 @@ from __future__ import annotations
 
 import importlib
 import importlib.util
+import os
 import sys
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -46,6 +47,17 @@ from ..belief import Belief, Tracker, tracker_names
 from ..core.errors import QuestionError, RegistryError
 from ..core.layout import Layout
 from ..sa import NO_IDEA, Query, answer
+from ..sa.llm import SERIALIZERS
+from ..sa.llm_backends import (
+    DEFAULT_RETRIES,
+    DEFAULT_TIMEOUT,
+    LLMError,
+    OpenAIChat,
+    check_base_url,
+    check_retries,
+    check_timeout,
+    redact_url,
+)
 
 __all__ = [
     "BUILTIN_MODELS",
@@ -92,19 +104,50 @@ class LPModel:
 class LLMSettings:
     """How the ``llm`` model reaches its server: ``model`` and ``base_url`` (None: the
     environment's, see :class:`overcooked_po.sa.llm_backends.OpenAIChat`), the response
-    ``cache`` file, ``cache_only`` mode, and the prompt ``serializer`` (lines / json)."""
+    ``cache`` file, ``cache_only`` mode, the prompt ``serializer`` (lines / json), the
+    ``timeout`` of one try in seconds and the ``retries`` after the first try.
+
+    Checked when built (:class:`~overcooked_po.sa.llm_backends.LLMError` naming the bad
+    value). ``repr`` and :meth:`describe` show the base URL without credentials.
+    """
 
     model: str | None = None
     base_url: str | None = None
     cache: str | None = None
     cache_only: bool = False
     serializer: str = "lines"
+    timeout: float = DEFAULT_TIMEOUT
+    retries: int = DEFAULT_RETRIES
+
+    def __post_init__(self) -> None:
+        if self.model is not None and (not isinstance(self.model, str) or not self.model):
+            raise LLMError(f"LLM model {self.model!r} (--llm-model): need a non-empty name")
+        if self.base_url is not None:
+            check_base_url(self.base_url)
+        if self.cache is not None and not isinstance(self.cache, (str, os.PathLike)):
+            raise LLMError(f"LLM cache {self.cache!r} (--llm-cache): need a file path")
+        if not isinstance(self.cache_only, bool):
+            raise LLMError(f"cache_only={self.cache_only!r}: need True or False")
+        if self.serializer not in SERIALIZERS:
+            raise LLMError(f"LLM serializer {self.serializer!r} (--llm-serializer): valid: "
+                           f"{', '.join(SERIALIZERS)}")
+        object.__setattr__(self, "timeout", check_timeout(self.timeout))
+        object.__setattr__(self, "retries", check_retries(self.retries))
+
+    def describe(self) -> dict[str, Any]:
+        """The settings as a JSON-friendly dict, the base URL without credentials."""
+        return {"model": self.model,
+                "base_url": None if self.base_url is None else redact_url(self.base_url),
+                "cache": None if self.cache is None else str(self.cache),
+                "cache_only": self.cache_only, "serializer": self.serializer,
+                "timeout": self.timeout, "retries": self.retries}
+
+    def __repr__(self) -> str:
+        return "LLMSettings(" + ", ".join(f"{k}={v!r}" for k, v in self.describe().items()) + ")"
 
     def backend(self) -> Any:
         """A new :class:`OpenAIChat` (contacts no server)."""
-        from ..sa.llm_backends import OpenAIChat
-
-        return OpenAIChat(self.model, self.base_url)
+        return OpenAIChat(self.model, self.base_url, timeout=self.timeout, retries=self.retries)
 
 
 class LLMModel:

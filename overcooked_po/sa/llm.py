@@ -22,7 +22,7 @@ from __future__ import annotations
 import json
 import math
 import re
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from typing import Any, NamedTuple, Protocol
 
 from ..belief.belief import Belief, BelievedObject
@@ -453,20 +453,31 @@ class LLMAnswerer:
 
 
 def usage(answers: Sequence[LLMAnswer]) -> dict[str, float]:
-    """Totals over answers for a report: how many, how many unparseable and cached, the
-    tokens of all answers and of those this run paid for (not cached), and the summed
-    latency in seconds of the requests this run sent."""
-    paid = [a for a in answers if not a.cached]
+    """Totals over answers for a report: how many answers, unparseable, ``sent`` to the server
+    by this run and ``cached`` (from the response cache or a repeat in the batch); the
+    ``prompt_tokens`` and ``completion_tokens`` this run sent; the tokens the cached replies
+    cost when they were first sent (``cached_prompt_tokens``, ``cached_completion_tokens``);
+    and the summed latency in seconds of the requests this run sent."""
+    sent = [a for a in answers if not a.cached]
+    cached = [a for a in answers if a.cached]
     return {
         "answers": len(answers),
         "unparseable": sum(a.option is None for a in answers),
-        "cached": len(answers) - len(paid),
-        "prompt_tokens": sum(a.prompt_tokens for a in answers),
-        "completion_tokens": sum(a.completion_tokens for a in answers),
-        "paid_prompt_tokens": sum(a.prompt_tokens for a in paid),
-        "paid_completion_tokens": sum(a.completion_tokens for a in paid),
-        "latency_s": sum(a.latency_s for a in paid),
+        "sent": len(sent),
+        "cached": len(cached),
+        "prompt_tokens": sum(a.prompt_tokens for a in sent),
+        "completion_tokens": sum(a.completion_tokens for a in sent),
+        "cached_prompt_tokens": sum(a.prompt_tokens for a in cached),
+        "cached_completion_tokens": sum(a.completion_tokens for a in cached),
+        "latency_s": sum(a.latency_s for a in sent),
     }
+
+
+def resumed_usage(totals: Mapping[str, float]) -> dict[str, float]:
+    """:func:`usage` totals of work an earlier run finished, as this run counts them: the
+    answers and unparseable ones, all ``resumed``; nothing sent, cached or timed."""
+    answers = totals.get("answers", 0)
+    return {"answers": answers, "unparseable": totals.get("unparseable", 0), "resumed": answers}
 
 
 # -- features for distilling the LLM's rules -------------------------------------------------
