@@ -26,7 +26,7 @@ from overcooked_po.evaluation import (
     run_sweep,
     write_csv,
 )
-from overcooked_po.evaluation.cli import main
+from overcooked_po.evaluation.cli import ExitCode, main
 from overcooked_po.evaluation.report import FIGURES
 from overcooked_po.layouts import load
 from overcooked_po.sa import Query, answer, answer_all, score, score_response
@@ -430,11 +430,13 @@ def test_llm_model_against_a_loopback_server(study, tmp_path, capsys, monkeypatc
             (tmp_path / "b" / "scores.csv").read_bytes()
 
         capsys.readouterr()
-        assert main(llm_args(small, tmp_path / "c", server, "--llm-model", "gpt-nope")) == 2
+        assert main(llm_args(small, tmp_path / "c", server, "--llm-model", "gpt-nope")) == \
+            ExitCode.LLM_FAILED
         assert "'gpt-nope' is not served" in capsys.readouterr().err
-    assert main(llm_args(small, tmp_path / "d", server)) == 2  # the server is gone
-    assert "no server reachable" in capsys.readouterr().err
-    assert main(llm_args(small, tmp_path / "e", server, "--llm-cache-only")) == 2
+    assert main(llm_args(small, tmp_path / "d", server)) == ExitCode.LLM_FAILED  # server gone
+    assert "no server at" in capsys.readouterr().err
+    assert main(llm_args(small, tmp_path / "e", server, "--llm-cache-only")) == \
+        ExitCode.LLM_FAILED
     assert "cache-only mode needs an existing cache file" in capsys.readouterr().err
 
 
@@ -451,9 +453,13 @@ def test_robot_option_simulates_a_study_with_that_robot_and_scores_it(tmp_path, 
 @pytest.mark.parametrize("args, message", [
     (["--robot", "no_such_robot"], "unknown agent 'no_such_robot'; known agents: astar"),
     (["--robot", "astar", "--study", "."], "either --study"),
-    (["--robot", "astar", "--participants", "0"], "--participants 0"),
+    (["--robot", "astar", "--participants", "0"], "--participants: 0 participants"),
 ])
 def test_bad_robot_options_are_refused_before_work(tmp_path, capsys, args, message):
-    assert main([*args, "--out", str(tmp_path)]) == 2
+    try:
+        rc = main([*args, "--out", str(tmp_path)])
+    except SystemExit as e:
+        rc = e.code
+    assert rc == ExitCode.BAD_INPUT
     assert message in capsys.readouterr().err
     assert not (tmp_path / "study").exists()

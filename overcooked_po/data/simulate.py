@@ -110,7 +110,7 @@ def _play_round(task: dict[str, Any]) -> str:
                             view=robot_view, seed=robot_seed)
         robot_meta = {"name": "astar", "act_every": ROBOT_ACT_EVERY, "plan_on": ROBOT_PLAN_ON}
     else:
-        robot = make_policy(robot_name)
+        robot = make_policy(robot_name, **task.get("robot_kwargs", {}))
         robot.reset(robot_seed)
         robot_meta = {"name": robot_name}
     schedule = Schedule.for_layout(layout, seed=schedule_seed)
@@ -198,6 +198,7 @@ def simulate_study(
     created: str | None = None,
     overwrite: bool = False,
     resume: bool = False,
+    robot_kwargs: dict[str, Any] | None = None,
 ) -> Path:
     """Run the paper's protocol for ``n_participants`` simulated participants on each of
     ``layouts`` and write the study folder ``out_dir``; returns its path.
@@ -212,7 +213,8 @@ def simulate_study(
     the current time in every header, so that reruns are byte-identical. An ``out_dir`` that
     holds episode files already is refused unless ``overwrite`` (which deletes them first) or
     ``resume`` (which keeps the rounds already written, e.g. by an interrupted run with the
-    same arguments, and plays the missing ones).
+    same arguments, and plays the missing ones). ``robot_kwargs`` go to
+    ``agents.make_policy`` for a robot other than ``"astar"`` (e.g. ``trust_pickle=True``).
     """
     from agents.human import HumanPopulation
 
@@ -247,6 +249,7 @@ def simulate_study(
                 "round_seed": _round_seed(seed, i, name), "seed": seed,
                 "params": params.to_json(), "robot": robot, "robot_view": robot_view,
                 "horizon": horizon, "out_dir": str(out), "created": created,
+                "robot_kwargs": dict(robot_kwargs or {}),
             })
     todo = [t for t in tasks if not (resume and (out / t["file"]).is_file())]
     bar = _progress(len(todo), progress)

@@ -8,26 +8,65 @@
 
 Writes ``<out>/scores.csv`` (one row per scored answer; ``scores.parquet`` too when pyarrow is
 installed), the figures and ``<out>/report.md``, and prints summary tables. Finished
-participant-rounds are kept in ``<out>/parts``: after Ctrl-C, ``--resume`` continues.
+participant-rounds are kept in ``<out>/parts``: after Ctrl-C or SIGTERM, ``--resume``
+continues. One run at a time holds the output folder (a lock, see
+:mod:`overcooked_po.evaluation.output`). The exit status is an :class:`ExitCode`.
 """
 
 from __future__ import annotations
 
 import argparse
+import math
 import os
+import signal
 import sys
+import textwrap
+import threading
 import time
+from collections.abc import Iterator
+from contextlib import contextmanager
+from enum import IntEnum
 from pathlib import Path
 
-from ..core.errors import OvercookedPOError, RegistryError
-from ..data import DataError, load_study
+from ..core.errors import OutputError, OvercookedPOError, RegistryError
+from ..data import DataError, Study, load_study
+from ..sa.llm_backends import DEFAULT_RETRIES, DEFAULT_TIMEOUT, LLMError
 from ..visibility import PAPER_ROBOT_VIEWS, USER_VIEW, View
-from .models import LLMModel, LLMSettings, load_model
+from .models import LLMSettings, load_model
+from .output import WriteError, lock_output, remove_temp_files
 from .sweep import SweepConfig, run_sweep, write_csv, write_parquet
 
-__all__ = ["build_parser", "main"]
+__all__ = ["EXIT_CODES", "ExitCode", "build_parser", "main"]
 
 PROG = "overcooked-po-eval"
+
+
+class ExitCode(IntEnum):
+    """The exit status of ``evaluate.py``, one per kind of failure."""
+
+    OK = 0
+    BAD_INPUT = 2
+    OUTPUT_UNUSABLE = 3
+    WRITE_FAILED = 4
+    LLM_FAILED = 5
+    INTERRUPTED = 130
+    TERMINATED = 143
+
+
+#: What each exit status means (the ``--help`` epilog and the README list these).
+EXIT_CODES = {
+    ExitCode.OK: "done",
+    ExitCode.BAD_INPUT: "bad arguments or input: a flag, view or model, or a study with "
+    "nothing to score",
+    ExitCode.OUTPUT_UNUSABLE: "the output folder cannot be used: it is a file, cannot be "
+    "created or written, or another run holds it (its PID is named)",
+    ExitCode.WRITE_FAILED: "a write failed partway (e.g. disk full); the finished "
+    "participant-rounds are kept: --resume continues",
+    ExitCode.LLM_FAILED: "the llm model failed: its server (unreachable, timed out, refused "
+    "the key, does not serve the model) or its response cache; --resume continues",
+    ExitCode.INTERRUPTED: "interrupted by Ctrl-C (SIGINT); --resume continues",
+    ExitCode.TERMINATED: "stopped by SIGTERM, handled as Ctrl-C; --resume continues",
+}
 
 
 def _cores() -> int:
@@ -37,28 +76,79 @@ def _cores() -> int:
         return os.cpu_count() or 1
 
 
-def _workers(text: str) -> int:
+def _whole(text: str, least: int, unit: str = "") -> int:
     try:
         n = int(text)
     except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number of processes") from None
-    if n < 1:
-        raise argparse.ArgumentTypeError(f"{n} processes: need at least 1 (default: all "
-                                         f"{_cores()} cores)")
+        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
+    if n < least:
+        raise argparse.ArgumentTypeError(f"{n}{unit}: need at least {least}")
     return n
+
+
+def _workers(text: str) -> int:
+    try:
+        return _whole(text, 1, " processes")
+    except argparse.ArgumentTypeError as e:
+        raise argparse.ArgumentTypeError(f"{e} (default: all {_cores()} cores)") from None
+
+
+def _participants(text: str) -> int:
+    return _whole(text, 1, " participants")
+
+
+def _seed(text: str) -> int:
+    return _whole(text, 0)
+
+
+def _retries(text: str) -> int:
+    return _whole(text, 0, " retries")
+
+
+def _seconds(text: str) -> float:
+    try:
+        x = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number of seconds") from None
+    if not (math.isfinite(x) and x > 0):
+        raise argparse.ArgumentTypeError(f"{text!r} seconds: need a finite number > 0")
+    return x
+
+
+def _path(text: str) -> str:
+    if not text.strip():
+        raise argparse.ArgumentTypeError("an empty path; give a file or folder name")
+    return text
 
 
 def _list(text: str) -> list[str]:
     return list(dict.fromkeys(x.strip() for x in text.split(",") if x.strip()))
 
 
+class _Parser(argparse.ArgumentParser):
+    """Bad arguments get one line on stderr and :attr:`ExitCode.BAD_INPUT`."""
+
+    def error(self, message: str) -> None:  # type: ignore[override]
+        self.exit(ExitCode.BAD_INPUT, f"{self.prog}: error: {message} (see --help)\n")
+
+
+def _epilog() -> str:
+    lines = ["exit status:"]
+    for code, text in EXIT_CODES.items():
+        lines += textwrap.wrap(text, 76, initial_indent=f"  {int(code):<4} ",
+                               subsequent_indent=" " * 7, break_on_hyphens=False)
+    return "\n".join(lines)
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The command-line parser."""
-    p = argparse.ArgumentParser(
-        prog=PROG, description="Benchmark belief models (which answer situation-awareness "
-        "questions from the robot's estimate of the participant's belief) over robot view "
-        "conditions on a recorded or simulated study.")
-    p.add_argument("--study", metavar="PATH",
+    p = _Parser(
+        prog=PROG, formatter_class=argparse.RawDescriptionHelpFormatter, epilog=_epilog(),
+        description=textwrap.fill(
+            "Benchmark belief models (which answer situation-awareness questions from the "
+            "robot's estimate of the participant's belief) over robot view conditions on a "
+            "recorded or simulated study.", 78))
+    p.add_argument("--study", metavar="PATH", type=_path,
                    help="folder of episode files (default: the built-in synthetic study, "
                    "generated on first use)")
     p.add_argument("--robot", metavar="AGENT",
@@ -66,8 +156,12 @@ def build_parser() -> argparse.ArgumentParser:
                    "agent name such as astar or sb3-ppo_astar_rsmm3_d4, or module:Class) and "
                    "--participants simulated participants on the four graded kitchens, into "
                    "OUT/study, then score it")
-    p.add_argument("--participants", type=int, default=30,
+    p.add_argument("--participants", type=_participants, metavar="N",
                    help="simulated participants with --robot (default 30)")
+    p.add_argument("--trust-checkpoint", action="store_true",
+                   help="let an SB3 --robot (sb3-*) load the pickled Python objects in its "
+                   "checkpoint; only for checkpoints you trust, since unpickling can run any "
+                   "code (without it only the weights and spaces are read)")
     p.add_argument("--models", default="paper-lp,lp", type=_list,
                    help="comma-separated belief models: paper-lp, lp, llm, or a class as "
                    "module:Class or path/to/file.py:Class (default: paper-lp,lp)")
@@ -77,25 +171,58 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--user-view", default=USER_VIEW, help="the participant's view (default D4)")
     p.add_argument("--workers", type=_workers, default=_cores(),
                    help=f"worker processes (default: all cores, here {_cores()})")
-    p.add_argument("--out", default="results", metavar="DIR",
-                   help="output folder (default: results)")
+    p.add_argument("--out", default="results", metavar="DIR", type=_path,
+                   help="output folder (default: results); one run at a time may use it")
+    p.add_argument("--wait-for-lock", action="store_true",
+                   help="when another run holds OUT, wait for it to finish instead of "
+                   "stopping at once")
     p.add_argument("--resume", action="store_true",
                    help="keep the finished participant-rounds in OUT/parts and run the rest")
-    p.add_argument("--seed", type=int, default=0,
-                   help="seed of the bootstrap intervals and plot jitter (default 0)")
-    g = p.add_argument_group("llm model")
+    p.add_argument("--seed", type=_seed, default=0,
+                   help="seed (>= 0) of the bootstrap intervals and plot jitter (default 0)")
+    g = p.add_argument_group("llm model", "settings of the llm model (only with --models ...,llm)")
     g.add_argument("--llm-model", help="model name (default: $OVERCOOKED_PO_LLM_MODEL)")
     g.add_argument("--llm-base-url", help="OpenAI-compatible server, e.g. "
                    "http://localhost:11434/v1 (default: $OPENAI_BASE_URL, else OpenAI); "
                    "the key comes from $OPENAI_API_KEY")
-    g.add_argument("--llm-cache", metavar="PATH",
+    g.add_argument("--llm-timeout", type=_seconds, metavar="SECONDS",
+                   help="seconds to wait for one reply before a retry (default "
+                   f"{DEFAULT_TIMEOUT:g})")
+    g.add_argument("--llm-retries", type=_retries, metavar="N",
+                   help=f"retries of a failed request (0: none; default {DEFAULT_RETRIES})")
+    g.add_argument("--llm-cache", metavar="PATH", type=_path,
                    help="SQLite response cache (default: OUT/llm-cache.sqlite)")
     g.add_argument("--llm-cache-only", action="store_true",
                    help="answer from the cache only; a prompt without a stored reply stops "
                    "the run")
-    g.add_argument("--llm-serializer", default="lines", choices=("lines", "json"),
-                   help="prompt format: plain lines (the paper's) or the scene graph as JSON")
+    g.add_argument("--llm-serializer", choices=("lines", "json"),
+                   help="prompt format: plain lines (the paper's, default) or the scene graph "
+                   "as JSON")
     return p
+
+
+_LLM_FLAGS = ("llm_model", "llm_base_url", "llm_timeout", "llm_retries", "llm_cache",
+              "llm_cache_only", "llm_serializer")
+
+
+def _check_flags(parser: argparse.ArgumentParser, args: argparse.Namespace) -> None:
+    """Flags that only make sense together."""
+    if args.participants is not None and not args.robot:
+        parser.error("--participants needs --robot (it is the number of participants to "
+                     "simulate with that robot); to score a recorded study, use --study")
+    if args.trust_checkpoint and not (args.robot and _is_sb3(args.robot)):
+        parser.error("--trust-checkpoint applies only to an SB3 robot (--robot sb3-...)"
+                     + (f", not {args.robot!r}" if args.robot else ""))
+    if "llm" not in args.models:
+        given = [f"--{f.replace('_', '-')}" for f in _LLM_FLAGS if getattr(args, f)]
+        if given:
+            verb = "applies" if len(given) == 1 else "apply"
+            parser.error(f"{', '.join(given)} only {verb} to the llm model; add llm to "
+                         f"--models or leave {'it' if len(given) == 1 else 'them'} out")
+
+
+def _is_sb3(robot: str) -> bool:
+    return robot == "sb3" or robot.startswith("sb3-")
 
 
 def _views(specs: list[str], flag: str) -> tuple[str, ...]:
@@ -119,99 +246,213 @@ def _default_study() -> Path:
     return default_study()
 
 
-def _simulate(args: argparse.Namespace) -> Path:
-    """The study that ``--robot`` asks for, simulated into OUT/study (kept for --resume)."""
-    from agents import make_policy
+def _robot_kwargs(args: argparse.Namespace) -> dict:
+    return {"trust_pickle": True} if args.trust_checkpoint else {}
 
-    from ..data.simulate import simulate_study
-    from ..layouts import GRADED
+
+def _check_robot(args: argparse.Namespace) -> None:
+    """An unknown robot, or --robot with --study, fails here, before any work."""
+    from agents import make_policy
 
     if args.study:
         raise OvercookedPOError("give either --study (a recorded study) or --robot (simulate "
                                 "one), not both")
-    if args.participants < 1:
-        raise OvercookedPOError(f"--participants {args.participants}: need at least 1")
-    make_policy(args.robot)  # an unknown robot fails here, before any work
-    return simulate_study(args.participants, GRADED, args.seed, Path(args.out) / "study",
-                          robot=args.robot, workers=args.workers, resume=args.resume)
+    make_policy(args.robot, **_robot_kwargs(args))
 
 
-def _prepare(args: argparse.Namespace) -> tuple[SweepConfig, list]:
-    """Check every setting before any work: views, models, the LLM server."""
+def _simulate(args: argparse.Namespace) -> Path:
+    """The study that ``--robot`` asks for, simulated into OUT/study (kept for --resume)."""
+    from ..data.simulate import simulate_study
+    from ..layouts import GRADED
+
+    extra = {"robot_kwargs": kw} if (kw := _robot_kwargs(args)) else {}
+    participants = 30 if args.participants is None else args.participants
+    return simulate_study(participants, GRADED, args.seed, Path(args.out) / "study",
+                          robot=args.robot, workers=args.workers, resume=args.resume, **extra)
+
+
+def _llm_settings(args: argparse.Namespace) -> LLMSettings:
+    given = {"timeout": args.llm_timeout, "retries": args.llm_retries}
+    return LLMSettings(args.llm_model, args.llm_base_url,
+                       args.llm_cache or str(Path(args.out) / "llm-cache.sqlite"),
+                       args.llm_cache_only, args.llm_serializer or "lines",
+                       **{k: v for k, v in given.items() if v is not None})
+
+
+def _prepare(args: argparse.Namespace) -> tuple[SweepConfig, list[str]]:
+    """Check every setting that needs no output folder: views, models (all but llm, which
+    opens its cache in OUT), the robot; the settings and the model names."""
     robot_views = _views(args.robot_views, "--robot-views")
     user_view = _views([args.user_view], "--user-view")[0]
     if not args.models:
         raise RegistryError("--models: no model given; known: paper-lp, lp, llm, module:Class")
-    out = Path(args.out)
-    llm = None
-    if "llm" in args.models:
-        llm = LLMSettings(args.llm_model, args.llm_base_url,
-                          args.llm_cache or str(out / "llm-cache.sqlite"),
-                          args.llm_cache_only, args.llm_serializer)
-    models = [load_model(spec, llm) for spec in args.models]
-    names = [m.name for m in models]
+    names = [spec if spec == "llm" else load_model(spec).name for spec in args.models]
     twice = sorted({n for n in names if names.count(n) > 1})
     if twice:
         raise RegistryError(f"--models: more than one model is named {', '.join(twice)}; "
                             "model names label the results and must differ")
-    for m in models:
-        if isinstance(m, LLMModel) and not llm.cache_only:
-            m.answerer.backend.check()
-    config = SweepConfig(tuple(args.models), robot_views, user_view, llm=llm)
-    return config, models
+    if args.robot:
+        _check_robot(args)
+    llm = _llm_settings(args) if "llm" in args.models else None
+    return SweepConfig(tuple(args.models), robot_views, user_view, llm=llm), names
+
+
+def _load(study_path: Path) -> Study:
+    """The study at ``study_path`` (each file is checked by replay when it is scored)."""
+    study = load_study(study_path, verify=False)
+    return study
+
+
+def _check_llm(config: SweepConfig) -> None:
+    """Open the llm model's cache and, unless cache-only, ask its server (under the lock)."""
+    if config.llm is None:
+        return
+    try:
+        model = load_model("llm", config.llm)
+    except OSError as e:
+        raise OutputError(f"cannot open the LLM cache {config.llm.cache!r}: "
+                          f"{e.strerror or e}") from None
+    if not config.llm.cache_only:
+        model.answerer.backend.check()
+
+
+def _error(message: object) -> None:
+    print(f"{PROG}: error: {message}", file=sys.stderr)
+
+
+class _Terminated(KeyboardInterrupt):
+    """SIGTERM, raised in the main thread so that it unwinds like Ctrl-C."""
+
+
+@contextmanager
+def _sigterm_as_interrupt() -> Iterator[None]:
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def stop(signum: int, frame: object) -> None:
+        raise _Terminated
+
+    old = signal.signal(signal.SIGTERM, stop)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, old if old is not None else signal.SIG_DFL)
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Run the evaluation; the exit status (0 done, 1 stopped by the LLM server, 2 bad
-    input, 130 interrupted)."""
-    args = build_parser().parse_args(argv)
+    """Run the evaluation; the exit status (an :class:`ExitCode`, see :data:`EXIT_CODES`)."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    _check_flags(parser, args)
+    with _sigterm_as_interrupt():
+        return int(_main(args))
+
+
+def _main(args: argparse.Namespace) -> ExitCode:
     started = time.perf_counter()
+    study_path = Path(args.study) if args.study else None
     try:
-        config, models = _prepare(args)
-        if args.robot:
-            study_path = _simulate(args)
-        else:
-            study_path = Path(args.study) if args.study else _default_study()
-        study = load_study(study_path, verify=False)
+        config, names = _prepare(args)
+        study = _load(study_path) if study_path else None
     except OvercookedPOError as e:
-        print(f"{PROG}: error: {e}", file=sys.stderr)
-        return 2
+        _error(e)
+        return ExitCode.BAD_INPUT
+    except KeyboardInterrupt as e:
+        print(f"\n{PROG}: {_signal_name(e)}; nothing was done.", file=sys.stderr)
+        return _interrupted(e)
+    out = Path(args.out)
+    parts = str(out / "parts")
+    stage = "lock"
+    try:
+        with lock_output(out, args.wait_for_lock, _waiting(out)) as lock:
+            if lock.stale_pid is not None:
+                print(f"{PROG}: note: took over {str(out)!r} from PID {lock.stale_pid}, which "
+                      "ended without releasing it", file=sys.stderr)
+            remove_temp_files(out)
+            stage = "check"
+            _check_llm(config)
+            if study is None:
+                stage = "simulate" if args.robot else "work"
+                study_path = _simulate(args) if args.robot else _default_study()
+                study = _load(study_path)
+            stage = "work"
+            return _run(args, config, names, study_path, study, started)
+    except KeyboardInterrupt as e:
+        if stage == "lock":
+            print(f"\n{PROG}: {_signal_name(e)} while waiting for {str(out)!r}; nothing was "
+                  "done.", file=sys.stderr)
+        elif stage == "simulate":
+            print(f"\n{PROG}: {_signal_name(e)}; the rounds simulated so far are kept in "
+                  f"{str(out / 'study')!r}: run again with --resume to continue.",
+                  file=sys.stderr)
+        else:
+            print(f"\n{PROG}: {_signal_name(e)}; the finished participant-rounds are kept in "
+                  f"{parts!r}: run again with --resume to continue.", file=sys.stderr)
+        return _interrupted(e)
+    except WriteError as e:
+        _error(f"{e}; the finished participant-rounds are kept in {parts!r}: make room and "
+               "run again with --resume")
+        return ExitCode.WRITE_FAILED
+    except OutputError as e:
+        _error(e)
+        return ExitCode.OUTPUT_UNUSABLE
+    except LLMError as e:
+        if stage == "check":
+            _error(e)
+        else:
+            _error(f"{e}; the finished participant-rounds are kept in {parts!r}: fix the "
+                   "server and run again with --resume")
+        return ExitCode.LLM_FAILED
+    except OvercookedPOError as e:
+        _error(e)
+        return ExitCode.BAD_INPUT
+    except OSError as e:
+        where = f" {e.filename!r}" if e.filename else ""
+        _error(f"cannot read or write{where}: {e.strerror or e}; the finished "
+               f"participant-rounds are kept in {parts!r}: run again with --resume")
+        return ExitCode.WRITE_FAILED
+
+
+def _signal_name(e: KeyboardInterrupt) -> str:
+    return "stopped by SIGTERM" if isinstance(e, _Terminated) else "interrupted"
+
+
+def _interrupted(e: KeyboardInterrupt) -> ExitCode:
+    return ExitCode.TERMINATED if isinstance(e, _Terminated) else ExitCode.INTERRUPTED
+
+
+def _waiting(out: Path):
+    def say(pid: int | None) -> None:
+        print(f"{PROG}: waiting for the run holding {str(out)!r} (PID "
+              f"{pid if pid is not None else 'unknown'}) to finish...", file=sys.stderr)
+
+    return say
+
+
+def _run(args: argparse.Namespace, config: SweepConfig, names: list[str], study_path: Path,
+         study: Study, started: float) -> ExitCode:
+    """Under the lock: score the study and write the results."""
+    out = Path(args.out)
     if not len(study):
-        print(f"{PROG}: error: no episode in {str(study_path)!r} can be read:", file=sys.stderr)
+        _error(f"no episode in {str(study_path)!r} can be read:")
         for p in study.problems:
             print(f"  {p}", file=sys.stderr)
-        return 2
+        return ExitCode.BAD_INPUT
     if study.errors:
         print(f"{len(study.errors)} file(s) cannot be read and are skipped (listed again at the "
               "end):", file=sys.stderr)
         for p in study.errors:
             print(f"  {p}", file=sys.stderr)
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
     print(f"Scoring {len(study)} participant-rounds of {str(study_path)!r}: models "
-          f"{', '.join(m.name for m in models)}; robot views {', '.join(config.robot_views)}; "
+          f"{', '.join(names)}; robot views {', '.join(config.robot_views)}; "
           f"user view {config.user_view}; {args.workers} worker(s).", file=sys.stderr)
-    from ..sa.llm_backends import LLMError
-
-    try:
-        result = run_sweep(study, config, out, args.workers, args.resume)
-    except KeyboardInterrupt:
-        print(f"\n{PROG}: interrupted; the finished participant-rounds are kept in "
-              f"{str(out / 'parts')!r}: run again with --resume to continue.", file=sys.stderr)
-        return 130
-    except LLMError as e:
-        print(f"{PROG}: error: {e}\nThe finished participant-rounds are kept in "
-              f"{str(out / 'parts')!r}: fix the server and run again with --resume.",
-              file=sys.stderr)
-        return 1
-    except OvercookedPOError as e:
-        print(f"{PROG}: error: {e}", file=sys.stderr)
-        return 2
+    result = run_sweep(study, config, out, args.workers, args.resume)
     return _finish(args, study_path, config, result, out, started)
 
 
 def _finish(args, study_path: Path, config: SweepConfig, result, out: Path,
-            started: float) -> int:
+            started: float) -> ExitCode:
     from .report import terminal_summary, write_figures, write_report
     from .stats import summarize
 
@@ -221,10 +462,10 @@ def _finish(args, study_path: Path, config: SweepConfig, result, out: Path,
     if parquet is not None:
         written.append(parquet)
     if not result.rows:
-        print(f"{PROG}: error: no SA answer could be scored", file=sys.stderr)
+        _error("no SA answer could be scored")
         for p in result.problems:
             print(f"  {p}", file=sys.stderr)
-        return 2
+        return ExitCode.BAD_INPUT
     summary = summarize(result.rows, args.seed)
     figures = write_figures(summary, out)
     scored = sum(t.ok for t in result.tasks)
@@ -240,4 +481,4 @@ def _finish(args, study_path: Path, config: SweepConfig, result, out: Path,
     written += [*figures, report]
     print(terminal_summary(summary, result.problems, result.usage, timing))
     print("\nWrote " + ", ".join(str(p) for p in written))
-    return 0
+    return ExitCode.OK

@@ -15,6 +15,7 @@ Figures written to the output folder:
 
 from __future__ import annotations
 
+import io
 import math
 import re
 from collections.abc import Sequence
@@ -24,6 +25,7 @@ from typing import Any
 import numpy as np
 
 from ..sa import QUESTIONS
+from .output import write_atomic
 from .stats import PAPER, Stat, Summary, TTest, category_options
 
 __all__ = ["FIGURES", "headline", "terminal_summary", "write_figures", "write_report"]
@@ -81,17 +83,18 @@ _COLORS = ("tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple", "tab:
 
 
 def write_figures(s: Summary, out: str | Path) -> list[Path]:
-    """Write the figures (see the module docstring) into ``out``; their paths."""
+    """Write the figures (see the module docstring) into ``out``, each atomically; their
+    paths. Raises :class:`~overcooked_po.evaluation.output.WriteError` when a write fails."""
     plt = _plt()
     out = Path(out)
     paths = []
 
     def save(fig, name: str) -> None:
         fig.tight_layout()
-        path = out / name
-        fig.savefig(path, dpi=110)
+        png = io.BytesIO()
+        fig.savefig(png, dpi=110, format="png")
         plt.close(fig)
-        paths.append(path)
+        paths.append(write_atomic(out / name, png.getvalue()))
 
     x = np.arange(len(s.layouts))
     fig, ax = plt.subplots(figsize=(1.6 * len(s.layouts) + 2, 3.6))
@@ -300,18 +303,19 @@ def _median(v: Sequence[float]) -> float:
 
 
 def _usage_text(u: dict[str, float]) -> str:
-    return (f"{int(u.get('answers', 0))} answers ({int(u.get('unparseable', 0))} unparseable, "
-            f"{int(u.get('cached', 0))} from the cache); {int(u.get('prompt_tokens', 0))} "
-            f"prompt + {int(u.get('completion_tokens', 0))} completion tokens "
-            f"({int(u.get('paid_prompt_tokens', 0))} + "
-            f"{int(u.get('paid_completion_tokens', 0))} sent this run); "
-            f"{u.get('latency_s', 0):.1f} s summed request latency")
+    n = {k: int(u.get(k, 0)) for k in ("answers", "unparseable", "sent", "cached", "resumed",
+                                       "prompt_tokens", "completion_tokens")}
+    return (f"{n['answers']} answers ({n['unparseable']} unparseable): {n['sent']} sent this "
+            f"run, {n['cached']} from the cache, {n['resumed']} from parts an earlier run "
+            f"finished; {n['prompt_tokens']} prompt + {n['completion_tokens']} completion "
+            f"tokens sent this run; {u.get('latency_s', 0):.1f} s summed request latency")
 
 
 def write_report(s: Summary, out: str | Path, figures: Sequence[Path], *,
                  study: str, settings: dict[str, Any], problems: Sequence[Any] = (),
                  usage: dict | None = None, timing: str = "") -> Path:
-    """Write ``report.md`` into ``out`` (figures embedded by relative path); its path."""
+    """Write ``report.md`` into ``out`` (figures embedded by relative path), atomically; its
+    path."""
     out = Path(out)
     ref = s.reference
     L = [f"# Belief-model evaluation on `{study}`", ""]
@@ -429,9 +433,7 @@ def write_report(s: Summary, out: str | Path, figures: Sequence[Path], *,
     L += ["## Problems", ""]
     L += [f"- {p}" for p in problems] if problems else ["None: every file was scored."]
     L.append("")
-    path = out / "report.md"
-    path.write_text("\n".join(L), encoding="utf-8")
-    return path
+    return write_atomic(out / "report.md", "\n".join(L))
 
 
 def _tracker_verdict(s: Summary) -> list[str]:

@@ -24,7 +24,9 @@ Per SA answer the rows are (``comparison``: ``option`` vs ``reference_option``):
 An unanswered question (answer null) scores 0 wherever the participant's option is compared.
 
 Each finished task is written at once to ``<out>/parts/<file>.json`` (atomically), so an
-interrupted sweep keeps its finished work and ``resume=True`` re-runs only the missing ones;
+interrupted sweep keeps its finished work and ``resume=True`` re-runs only the missing ones
+(the output folder is locked while a sweep writes into it, see
+:mod:`overcooked_po.evaluation.output`);
 :func:`merge` joins the parts into the tidy CSV (rows sorted, scores with 4 decimals: the same
 inputs give a byte-identical file).
 """
@@ -33,11 +35,14 @@ from __future__ import annotations
 
 import copy
 import csv
+import ctypes
 import hashlib
+import io
 import json
 import multiprocessing
 import os
 import signal
+import sys
 import time
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import asdict, dataclass, field
@@ -58,6 +63,7 @@ from ..visibility import (
     observe,
 )
 from .models import LLMSettings, LPModel, check_option, load_model, option_score, tracker_key
+from .output import WriteError, atomic_file, lock_output, remove_temp_files, write_atomic
 
 __all__ = [
     "COLUMNS",
@@ -104,7 +110,7 @@ class SweepConfig:
     def key(self) -> str:
         """A fingerprint of everything the rows depend on (not the cache file or mode)."""
         llm = None if self.llm is None or "llm" not in self.models else {
-            "model": self.llm.model, "base_url": self.llm.base_url,
+            "model": self.llm.model, "base_url": self.llm.describe()["base_url"],
             "serializer": self.llm.serializer}
         blob = json.dumps({"version": PART_VERSION, "models": self.models,
                            "robot_views": self.robot_views, "user_view": self.user_view,
@@ -113,8 +119,10 @@ class SweepConfig:
         return hashlib.sha256(blob.encode()).hexdigest()[:16]
 
     def describe(self) -> dict[str, Any]:
-        """The settings as a JSON-friendly dict (for ``config.json`` and the report)."""
+        """The settings as a JSON-friendly dict (for ``config.json`` and the report), with no
+        credentials."""
         d = asdict(self)
+        d["llm"] = None if self.llm is None else self.llm.describe()
         d["key"] = self.key()
         return d
 
@@ -427,10 +435,14 @@ class _Task(NamedTuple):
 _WORKER: dict[str, Any] = {}
 
 
-def _init_worker(config: SweepConfig, quiet_sigint: bool = True) -> None:
-    """Build the models once per process (Ctrl-C is the parent's to handle)."""
-    if quiet_sigint:
+def _init_worker(config: SweepConfig, parent: int | None = None) -> None:
+    """Build the models once per process. In a worker process (``parent``: the PID of the
+    process that started it) Ctrl-C is the parent's to handle, SIGTERM ends the worker, and
+    the worker dies with its parent."""
+    if parent is not None:
         signal.signal(signal.SIGINT, signal.SIG_IGN)
+        signal.signal(signal.SIGTERM, signal.SIG_DFL)
+        _die_with_parent(parent)
     _WORKER["config"] = config
     _WORKER["models"] = [load_model(s, config.llm) for s in config.models]
 
@@ -459,14 +471,21 @@ def _run_task(task: _Task) -> TaskResult:
         "sha256": task.sha256, "rows": rows, "usage": usage,
         "problems": [list(p) for p in problems], "seconds": seconds,
     }
-    _write_atomic(Path(task.part), json.dumps(part, separators=(",", ":")))
+    write_atomic(task.part, json.dumps(part, separators=(",", ":")))
     return TaskResult(task.file, True, problems, len(rows), seconds)
 
 
-def _write_atomic(path: Path, text: str) -> None:
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(text, encoding="utf-8")
-    os.replace(tmp, path)
+def _die_with_parent(parent: int) -> None:
+    """On Linux, have the kernel kill this process when its parent dies (even by SIGKILL),
+    so that no orphan keeps working or holds the output folder's lock."""
+    if not sys.platform.startswith("linux"):
+        return
+    try:
+        ctypes.CDLL(None).prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG
+    except (OSError, AttributeError):
+        return
+    if os.getppid() != parent:  # the parent died before prctl
+        os._exit(1)
 
 
 def _sha256(path: Path) -> str:
@@ -494,7 +513,14 @@ def _read_part(path: Path, key: str, sha256: str) -> dict[str, Any] | None:
 
 
 def _prepare_parts(parts: Path, config: SweepConfig, resume: bool) -> None:
-    parts.mkdir(parents=True, exist_ok=True)
+    try:
+        parts.mkdir(parents=True, exist_ok=True)
+        remove_temp_files(parts)
+        if not resume:
+            for old in parts.glob("*.json"):
+                old.unlink()
+    except OSError as e:
+        raise WriteError(f"cannot prepare {str(parts)!r}: {e.strerror or e}") from None
     config_file = parts / "config.json"
     if resume and config_file.is_file():
         try:
@@ -506,12 +532,7 @@ def _prepare_parts(parts: Path, config: SweepConfig, resume: bool) -> None:
                 f"cannot resume: the finished parts in {str(parts)!r} were computed with other "
                 f"settings ({_settings_text(old)}; now {_settings_text(config.describe())}); run "
                 "without --resume to start over, or choose another --out")
-    for old in parts.glob("*.json.tmp"):
-        old.unlink()
-    if not resume:
-        for old in parts.glob("*.json"):
-            old.unlink()
-    _write_atomic(config_file, json.dumps(config.describe(), indent=1, sort_keys=True))
+    write_atomic(config_file, json.dumps(config.describe(), indent=1, sort_keys=True))
 
 
 def _settings_text(d: dict[str, Any]) -> str:
@@ -537,14 +558,22 @@ def run_sweep(
     scored are listed in ``problems`` (with the study's load problems) and skip no others.
     A :class:`~overcooked_po.sa.llm_backends.LLMError` (server gone, cache miss in
     cache-only mode) stops the sweep; finished parts are kept. On Ctrl-C the workers are
-    stopped and ``KeyboardInterrupt`` is raised, finished parts kept.
+    stopped and ``KeyboardInterrupt`` is raised, finished parts kept. ``out`` is locked
+    while the sweep runs: :class:`~overcooked_po.core.errors.OutputError` when another
+    process holds it or it cannot be written, :class:`WriteError` (an ``OutputError``) when
+    a write fails partway, e.g. on a full disk.
     """
-    from tqdm import tqdm
-
     if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
         raise OvercookedPOError(f"workers={workers!r}: need a whole number of processes >= 1")
+    with lock_output(out):
+        return _sweep(study, config, Path(out), workers, resume, progress)
+
+
+def _sweep(study: Study, config: SweepConfig, out: Path, workers: int, resume: bool,
+           progress: bool | None) -> SweepResult:
+    from tqdm import tqdm
+
     start = time.perf_counter()
-    out = Path(out)
     parts = out / "parts"
     _prepare_parts(parts, config, resume)
     key = config.key()
@@ -564,7 +593,7 @@ def run_sweep(
                disable=(not progress) if progress is not None else None, dynamic_ncols=True)
     try:
         if pool is None:
-            _init_worker(config, quiet_sigint=False)
+            _init_worker(config)
             done = (_run_task(t) for t in todo)
         else:
             done = pool.imap_unordered(_run_task, todo, chunksize=1)
@@ -581,7 +610,7 @@ def run_sweep(
         bar.close()
         if pool is not None:
             pool.join()
-    rows, usage, problems = merge(tasks, key)
+    rows, usage, problems = merge(tasks, key, finished)
     failed = [p for r in results if not r.ok for p in r.problems]
     order = {t.file: i for i, t in enumerate(tasks)}
     results.sort(key=lambda r: order[r.file])
@@ -596,15 +625,21 @@ def _pool(config: SweepConfig, workers: int, n_tasks: int) -> Any:
         return None
     methods = multiprocessing.get_all_start_methods()
     ctx = multiprocessing.get_context("fork" if "fork" in methods else "spawn")
-    return ctx.Pool(min(workers, n_tasks), initializer=_init_worker, initargs=(config,))
+    return ctx.Pool(min(workers, n_tasks), initializer=_init_worker,
+                    initargs=(config, os.getpid()))
 
 
 # -- merging and writing -----------------------------------------------------------------------
 
 
-def merge(tasks: Sequence[_Task], key: str) -> tuple[list[list[Any]], dict, list[Problem]]:
+def merge(tasks: Sequence[_Task], key: str, resumed: Iterable[str] = ()
+          ) -> tuple[list[list[Any]], dict, list[Problem]]:
     """The rows of every finished part of ``tasks`` (in task order, rows sorted), usage summed
-    per model, and the parts' warnings."""
+    per model (the parts of the ``resumed`` files count as sending nothing), and the parts'
+    warnings."""
+    from ..sa.llm import resumed_usage
+
+    resumed = frozenset(resumed)
     rows, usage, problems = [], {}, []
     for task in tasks:
         part = _read_part(Path(task.part), key, task.sha256)
@@ -613,6 +648,8 @@ def merge(tasks: Sequence[_Task], key: str) -> tuple[list[list[Any]], dict, list
         rows.extend(part["rows"])
         problems.extend(Problem(*p) for p in part["problems"])
         for model, totals in part["usage"].items():
+            if task.file in resumed:
+                totals = resumed_usage(totals)
             mine = usage.setdefault(model, {})
             for k, v in totals.items():
                 mine[k] = mine.get(k, 0) + v
@@ -641,9 +678,9 @@ def _cell(v: Any) -> str:
 
 def write_csv(rows: Iterable[Sequence[Any]], path: str | os.PathLike) -> Path:
     """Write rows (in :data:`COLUMNS` order) as CSV: ``\\n`` line ends, floats with 4
-    decimals."""
+    decimals. The file is replaced atomically; :class:`WriteError` when that fails."""
     path = Path(path)
-    with open(path, "w", newline="", encoding="utf-8") as f:
+    with atomic_file(path) as f:
         w = csv.writer(f, lineterminator="\n")
         w.writerow(COLUMNS)
         for r in rows:
@@ -652,7 +689,8 @@ def write_csv(rows: Iterable[Sequence[Any]], path: str | os.PathLike) -> Path:
 
 
 def write_parquet(rows: Sequence[Sequence[Any]], path: str | os.PathLike) -> Path | None:
-    """Write rows as Parquet when pyarrow is installed (else return None)."""
+    """Write rows as Parquet when pyarrow is installed (else return None); atomically, as
+    :func:`write_csv`."""
     try:
         import pyarrow as pa
         import pyarrow.parquet as pq
@@ -660,5 +698,6 @@ def write_parquet(rows: Sequence[Sequence[Any]], path: str | os.PathLike) -> Pat
         return None
     columns = {c: [r[i] for r in rows] for i, c in enumerate(COLUMNS)}
     columns["score"] = [float(v) for v in columns["score"]]
-    pq.write_table(pa.table(columns), path)
-    return Path(path)
+    buffer = io.BytesIO()
+    pq.write_table(pa.table(columns), buffer)
+    return write_atomic(path, buffer.getvalue())
