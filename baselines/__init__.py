@@ -7,6 +7,7 @@ name per shipped checkpoint, ``"sb3-<checkpoint>"`` (e.g. ``"sb3-ppo_astar_cramp
 stochastic actions as in training).
 """
 
+import os
 from functools import partial
 from importlib.resources import files
 from pathlib import Path
@@ -18,11 +19,13 @@ from agents import register
 CHECKPOINT_DIR = Path(str(files("overcooked_po").joinpath("data", "checkpoints")))
 
 
-def _sb3_policy(**kwargs: Any) -> Any:
-    """``baselines.policies.SB3Policy(**kwargs)``, imported on first use."""
+def _sb3_policy(path: str | os.PathLike, deterministic: bool = True, tracker: str = "lp",
+                trust_pickle: bool = False, torch_threads: int | None = 1) -> Any:
+    """``baselines.policies.SB3Policy(...)``, imported on first use."""
     from .policies import SB3Policy
 
-    return SB3Policy(**kwargs)
+    return SB3Policy(path, deterministic=deterministic, tracker=tracker,
+                     trust_pickle=trust_pickle, torch_threads=torch_threads)
 
 
 register("sb3", _sb3_policy)

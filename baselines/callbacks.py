@@ -1,4 +1,4 @@
-"""Training callbacks: reward-shaping annealing and a tqdm progress bar."""
+"""Training callbacks: reward-shaping annealing, stopping at a step count, a tqdm progress bar."""
 
 from __future__ import annotations
 
@@ -53,6 +53,20 @@ class AnnealShaping(BaseCallback):
 
     def _on_step(self) -> bool:
         return True
+
+
+class StopAtSteps(BaseCallback):
+    """Ends training once ``total`` env steps are done (the first vector step that reaches it),
+    also in the middle of a rollout: SB3 updates the policy on whole rollouts only, so the
+    steps of an unfinished last rollout are played but not learned from."""
+
+    def __init__(self, total: int) -> None:
+        super().__init__()
+        self.total = total
+
+    def _on_step(self) -> bool:
+        last_of_rollout = self.locals["n_steps"] + 1 >= self.locals["n_rollout_steps"]
+        return self.num_timesteps < self.total or last_of_rollout
 
 
 class TqdmProgress(BaseCallback):

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import math
 import os
 from dataclasses import dataclass, field
 from typing import Any
@@ -74,17 +75,61 @@ class TrainConfig:
             raise ConfigError(f"algo {self.algo!r} is unknown; valid: {', '.join(ALGOS)}")
         if self.vec_env not in VEC_ENVS:
             raise ConfigError(f"vec_env {self.vec_env!r} is unknown; valid: {', '.join(VEC_ENVS)}")
+        for key in _TEXT:
+            if not isinstance(getattr(self, key), str) or not getattr(self, key):
+                raise ConfigError(f"{key}={getattr(self, key)!r} must be a non-empty string")
+        for key in _FLAGS:
+            if not isinstance(getattr(self, key), bool):
+                raise ConfigError(f"{key}={getattr(self, key)!r} must be true or false")
         if self.belief and self.algo == "selfplay":
             raise ConfigError("belief=true needs algo 'ppo' or 'recurrent', not 'selfplay'")
-        for key in ("total_steps", "n_envs", "n_steps", "batch_size", "n_epochs", "eval_freq",
-                    "eval_episodes", "checkpoint_freq", "shaping_horizon"):
+        for key in _COUNTS:
+            _whole(key, getattr(self, key))
+        if self.horizon is not None:
+            _whole("horizon", self.horizon)
+        if self.learner_seat != "random" and (
+            isinstance(self.learner_seat, bool) or not isinstance(self.learner_seat, int)
+            or self.learner_seat < 0
+        ):
+            raise ConfigError(
+                f"learner_seat={self.learner_seat!r} must be an agent index >= 0 or 'random'"
+            )
+        if not isinstance(self.net_arch, list) or not self.net_arch:
+            raise ConfigError(f"net_arch={self.net_arch!r} must be a list of layer widths")
+        for width in self.net_arch:
+            _whole("net_arch width", width)
+        for key, (low, high, low_open) in _NUMBERS.items():
             value = getattr(self, key)
-            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
-                raise ConfigError(f"{key}={value!r} must be a whole number >= 1")
+            ok = (isinstance(value, (int, float)) and not isinstance(value, bool)
+                  and math.isfinite(value) and (value > low if low_open else value >= low)
+                  and value <= high)
+            if not ok:
+                bound = f"{'>' if low_open else '>='} {low:g}" + (
+                    f" and <= {high:g}" if math.isfinite(high) else "")
+                raise ConfigError(f"{key}={value!r} must be a finite number {bound}")
 
     def to_dict(self) -> dict[str, Any]:
         """The configuration as plain JSON-able values."""
         return dataclasses.asdict(self)
+
+
+_TEXT = ("name", "layout", "view", "partner", "partner_view", "tracker")
+_FLAGS = ("belief", "eval_deterministic", "progress_bar")
+_COUNTS = ("total_steps", "n_envs", "n_steps", "batch_size", "n_epochs", "eval_freq",
+           "eval_episodes", "checkpoint_freq", "shaping_horizon", "cnn_channels", "features_dim",
+           "lstm_hidden_size")
+#: key -> (lowest, highest, whether the lowest itself is excluded)
+_NUMBERS = {
+    "sparse_scale": (0.0, math.inf, False), "learning_rate": (0.0, math.inf, True),
+    "gamma": (0.0, 1.0, True), "gae_lambda": (0.0, 1.0, False),
+    "clip_range": (0.0, math.inf, True), "ent_coef": (0.0, math.inf, False),
+    "vf_coef": (0.0, math.inf, False), "max_grad_norm": (0.0, math.inf, True),
+}
+
+
+def _whole(key: str, value: Any) -> None:
+    if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+        raise ConfigError(f"{key}={value!r} must be a whole number >= 1")
 
 
 def known_keys() -> tuple[str, ...]:
@@ -105,7 +150,7 @@ def make_config(values: dict[str, Any], source: str = "config") -> TrainConfig:
         )
     try:
         return TrainConfig(**values)
-    except TypeError as e:
+    except (TypeError, ConfigError) as e:
         raise ConfigError(f"{source}: {e}") from None
 
 

@@ -6,7 +6,13 @@ configuration), ``monitor/*.monitor.csv`` (training episodes, with ``soups``),
 ``results`` are soups per episode), ``checkpoints/model_<steps>_steps.zip``, ``best/``,
 ``model.zip`` (the final policy), ``summary.json`` (steps, wall seconds, steps per second) and
 ``tb/`` (TensorBoard, when tensorboard is installed). ``--resume`` continues from the latest
-checkpoint in the folder.
+checkpoint in the folder, read without unpickling anything from it (``--trust-checkpoint``
+unpickles it as SB3 does, for checkpoints from a trusted source).
+
+Training stops after ``--steps`` env steps, rounded up to a whole vector step (``n_envs``
+steps; in self-play ``n_envs`` x players). SB3 updates the policy on whole rollouts of
+``n_steps`` x that many steps: the steps after the last whole rollout are played but not
+learned from, so a run of fewer steps than one rollout saves an untrained policy.
 """
 
 from __future__ import annotations
@@ -19,6 +25,7 @@ import time
 import warnings
 from collections.abc import Callable, Sequence
 from pathlib import Path
+from types import SimpleNamespace
 from typing import Any
 
 import gymnasium
@@ -36,11 +43,13 @@ from stable_baselines3.common.vec_env import (
     VecMonitor,
 )
 
+from overcooked_po.core.errors import CheckpointError, OutputError, OvercookedPOError
 from overcooked_po.envs import OvercookedPOEnv, parallel_env
 
-from .callbacks import AnnealShaping, TqdmProgress
+from .callbacks import AnnealShaping, StopAtSteps, TqdmProgress
 from .config import TrainConfig, load_config
 from .features import SmallGridCNN
+from .policies import check_checkpoint, load_model
 from .wrappers import (
     BeliefObservation,
     ShapedParallelReward,
@@ -175,24 +184,37 @@ def latest_checkpoint(folder: Path) -> tuple[Path, int] | None:
     return path, steps
 
 
-def train(cfg: TrainConfig, out: str | Path, resume: bool = False) -> Path:
-    """Train ``cfg`` into the folder ``out``; returns the path of the final ``model.zip``.
+def train(cfg: TrainConfig, out: str | Path, resume: bool = False,
+          trust_checkpoint: bool = False) -> Path:
+    """Train ``cfg`` into the folder ``out`` for ``cfg.total_steps`` env steps (see the module
+    docstring); returns the path of the final ``model.zip``.
 
     ``resume`` continues from the latest checkpoint in ``out`` (the evaluation log keeps its
-    earlier entries); the shaping schedule follows the total step count.
+    earlier entries); the shaping schedule follows the total step count. The checkpoint is
+    loaded with :func:`baselines.policies.load_model` (``trust_pickle=trust_checkpoint``).
     """
     torch.set_num_threads(1)
     out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
-    (out / "config.json").write_text(json.dumps(cfg.to_dict(), indent=2) + "\n")
-    tensorboard = str(out / "tb") if importlib.util.find_spec("tensorboard") else None
     previous = latest_checkpoint(out) if resume else None
+    spaces = env_spaces(cfg)
+    if previous is not None:
+        _check_resumable(cfg, previous[0], trust_checkpoint, spaces)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        (out / "config.json").write_text(json.dumps(cfg.to_dict(), indent=2) + "\n")
+    except OSError as e:
+        raise OutputError(f"output folder {str(out)!r} cannot be written: {e}") from None
+    tensorboard = str(out / "tb") if importlib.util.find_spec("tensorboard") else None
     venv = make_training_env(cfg, out, "" if previous is None else f"_from{previous[1]}")
     if previous is None:
         model = make_model(cfg, venv, tensorboard)
     else:
-        model = _algorithm_class(cfg).load(previous[0], env=venv, device="cpu",
-                                           tensorboard_log=tensorboard)
+        try:
+            model = load_model(previous[0], env=venv, trust_pickle=trust_checkpoint,
+                               tensorboard_log=tensorboard)
+        except OvercookedPOError:
+            venv.close()
+            raise
     slots = venv.num_envs
     eval_env = DummyVecEnv([make_env(cfg, evaluation=True)])
     evaluation = EvalCallback(
@@ -203,6 +225,7 @@ def train(cfg: TrainConfig, out: str | Path, resume: bool = False) -> Path:
     if previous is not None:
         _restore_evaluations(evaluation, out / "eval" / "evaluations.npz")
     callbacks: list[BaseCallback] = [
+        StopAtSteps(cfg.total_steps),
         AnnealShaping(cfg.shaping_horizon),
         CheckpointCallback(max(cfg.checkpoint_freq // slots, 1), str(out / "checkpoints"),
                            name_prefix="model"),
@@ -236,12 +259,32 @@ def train(cfg: TrainConfig, out: str | Path, resume: bool = False) -> Path:
     return path
 
 
-def _algorithm_class(cfg: TrainConfig) -> type[BaseAlgorithm]:
-    if cfg.algo == "recurrent":
-        from sb3_contrib import RecurrentPPO
+def env_spaces(cfg: TrainConfig) -> SimpleNamespace:
+    """``observation_space`` and ``action_space`` of one learner slot of ``cfg``'s training
+    env, from one env built and closed (so a bad layout, view, partner or tracker is refused
+    before a run writes anything)."""
+    if cfg.algo == "selfplay":
+        par = parallel_env(layout=cfg.layout, views=cfg.view, horizon=cfg.horizon)
+        agent = par.possible_agents[0]
+        return SimpleNamespace(observation_space=par.observation_space(agent),
+                               action_space=par.action_space(agent))
+    probe = make_env(cfg, evaluation=True)()
+    spaces = SimpleNamespace(observation_space=probe.observation_space,
+                             action_space=probe.action_space)
+    probe.close()
+    return spaces
 
-        return RecurrentPPO
-    return PPO
+
+def _check_resumable(cfg: TrainConfig, path: Path, trust_checkpoint: bool,
+                     spaces: SimpleNamespace) -> None:
+    """Raise CheckpointError, before anything is written, if the checkpoint at ``path`` cannot
+    continue ``cfg``: another algo, another kitchen's spaces, or a corrupt file."""
+    checkpoint = check_checkpoint(path, spaces, trust_checkpoint)
+    if checkpoint.recurrent != (cfg.algo == "recurrent"):
+        raise CheckpointError(
+            f"checkpoint {str(path)!r} does not hold a policy of algo {cfg.algo!r}: resume a "
+            "run with the config it was started with"
+        )
 
 
 def _restore_evaluations(callback: EvalCallback, path: Path) -> None:
@@ -255,21 +298,33 @@ def _restore_evaluations(callback: EvalCallback, path: Path) -> None:
 
 def main(argv: Sequence[str] | None = None) -> Path:
     """Command-line entry: ``--config`` file, optional ``--steps``, ``--seed``, ``--out``,
-    ``--resume``."""
+    ``--resume``, ``--trust-checkpoint``. Bad input (a config, a checkpoint) exits with status
+    2 and a one-line message."""
     parser = argparse.ArgumentParser(prog="python -m baselines.train", description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--config", required=True, help="a JSON file of TrainConfig keys")
-    parser.add_argument("--steps", type=int, help="total env steps (overrides total_steps)")
+    parser.add_argument("--steps", type=int,
+                        help="total env steps (overrides total_steps); training stops there, "
+                        "learning from whole rollouts only (see above)")
     parser.add_argument("--seed", type=int, help="random seed (overrides seed)")
     parser.add_argument("--out", help="output folder (default runs/<name>_s<seed>)")
     parser.add_argument("--resume", action="store_true",
                         help="continue from the latest checkpoint in the output folder")
+    parser.add_argument("--trust-checkpoint", action="store_true",
+                        help="with --resume: unpickle the checkpoint as SB3 does (runs code "
+                        "from the file; only for checkpoints you trust)")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     args = parser.parse_args(argv)
-    cfg = load_config(args.config, total_steps=args.steps, seed=args.seed,
-                      progress_bar=False if args.no_progress else None)
-    out = Path(args.out) if args.out else Path("runs") / f"{cfg.name}_s{cfg.seed}"
-    path = train(cfg, out, resume=args.resume)
+    if args.trust_checkpoint and not args.resume:
+        parser.error("--trust-checkpoint applies only with --resume (the checkpoint it loads)")
+    try:
+        cfg = load_config(args.config, total_steps=args.steps, seed=args.seed,
+                          progress_bar=False if args.no_progress else None)
+        out = Path(args.out) if args.out else Path("runs") / f"{cfg.name}_s{cfg.seed}"
+        path = train(cfg, out, resume=args.resume, trust_checkpoint=args.trust_checkpoint)
+    except OvercookedPOError as e:
+        message = str(e) if args.config in str(e) else f"{args.config}: {e}"
+        parser.exit(2, f"{parser.prog}: error: {message}\n")
     print(f"saved {path}")
     return path
 

@@ -8,19 +8,24 @@ stay. Objects outside your view are hidden, as in the study (``--show-all`` show
 and every agent's view). Needs pygame (``pip install "overcooked_po[render]"``).
 
 ``--headless-steps N`` plays N ticks with random actions for you, opens no window, and saves
-the last frame to ``--png`` (for checking the example without a display).
+the last frame to ``--png`` (for checking the example without a display). Without a display
+(no ``DISPLAY`` or ``WAYLAND_DISPLAY``, and no ``SDL_VIDEODRIVER`` chosen) or without pygame it
+says so and exits with status 2.
 """
 
 from __future__ import annotations
 
 import argparse
+import os
+import sys
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 import overcooked_po
 from agents import make_policy
-from overcooked_po.core import INTERACT, STAY, GameState
+from overcooked_po.core import INTERACT, STAY, GameState, OvercookedPOError
 from overcooked_po.render import draw_world, save_png
 
 KEY_ACTIONS = {
@@ -49,6 +54,35 @@ def picture(layout, infos: dict, me: str, show_all: bool, tile: int) -> np.ndarr
     seen = {pos: obj for pos, obj in state.objects.items() if mask[pos[1], pos[0]]}
     shown = GameState(state.players, seen, state.timestep, state.next_id)
     return draw_world(layout, shown, masks={me: mask}, tile=tile)
+
+
+def no_window_reason() -> str | None:
+    """Why no game window can open on this machine (None: it can)."""
+    if os.environ.get("SDL_VIDEODRIVER"):
+        return None
+    if sys.platform not in ("darwin", "win32") and not (
+        os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")
+    ):
+        return ("no display to open a window on (DISPLAY and WAYLAND_DISPLAY are unset); "
+                "run it on a desktop, or use --headless-steps N to play N random ticks "
+                "without a window")
+    return None
+
+
+def open_window(title: str, fps: float) -> Any:
+    """The game window; exits with status 2 and one line when none can open."""
+    reason = no_window_reason()
+    if reason is None:
+        try:
+            from overcooked_po.render import HumanWindow
+
+            return HumanWindow(title, fps=fps)
+        except ImportError:
+            reason = 'the window needs pygame: pip install "overcooked_po[render]"'
+        except Exception as e:  # pygame.error: no video device, display refused, ...
+            reason = f"cannot open a window: {e}"
+    print(f"manual_control.py: {reason}", file=sys.stderr)
+    raise SystemExit(2)
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -89,23 +123,29 @@ def main(argv: list[str] | None = None) -> None:
         help="where --headless-steps saves the last frame",
     )
     args = parser.parse_args(argv)
+    if args.headless_steps is not None and args.headless_steps < 0:
+        parser.error(f"--headless-steps {args.headless_steps} must be >= 0")
+    if args.fps is not None and not args.fps > 0:
+        parser.error(f"--fps {args.fps} must be > 0")
+    if args.tile < 1:
+        parser.error(f"--tile {args.tile} must be >= 1")
 
     me, other = f"agent_{args.seat}", f"agent_{1 - args.seat}"
     views = {me: args.view, other: args.partner_view}
-    env = overcooked_po.parallel_env(layout=args.layout, views=views)
-    partner = make_policy(args.partner)
+    try:
+        env = overcooked_po.parallel_env(layout=args.layout, views=views)
+        partner = make_policy(args.partner)
+    except OvercookedPOError as e:
+        print(f"manual_control.py: {e}", file=sys.stderr)
+        raise SystemExit(2) from None
     partner.reset(args.seed)
     observations, infos = env.reset(seed=args.seed)
     rng = np.random.default_rng(args.seed)
     frame = picture(env.layout, infos, me, args.show_all, args.tile)
     window = None
     if args.headless_steps is None:
-        from overcooked_po.render import HumanWindow
-
-        window = HumanWindow(
-            f"overcooked_po: {env.layout.name}, you are {me} ({args.view})",
-            fps=args.fps or env.layout.fps,
-        )
+        window = open_window(f"overcooked_po: {env.layout.name}, you are {me} ({args.view})",
+                             args.fps or env.layout.fps)
     score, ticks = 0.0, 0
     try:
         while env.agents and (args.headless_steps is None or ticks < args.headless_steps):

@@ -8,12 +8,13 @@ the team's sparse reward plus ``--shaping`` times its own shaped reward; observa
 grid tensors flattened to vectors (RLlib's default MLP), and infos keep only
 ``baselines.wrappers.INFO_KEYS``.
 Add ``--env-runners N`` to collect experience on N worker processes (or on a Ray cluster with
-``ray.init(address=...)``).
+``ray.init(address=...)``). Without Ray it prints the install command and exits with status 2.
 """
 
 from __future__ import annotations
 
 import argparse
+import sys
 from typing import Any
 
 import gymnasium
@@ -24,6 +25,7 @@ from baselines.wrappers import ShapedParallelReward, SlimParallelInfo
 from overcooked_po import parallel_env
 
 ENV_NAME = "overcooked_po"
+INSTALL = 'pip install "overcooked_po[ray]"'
 
 
 class FlatObservations(BaseParallelWrapper):
@@ -63,8 +65,9 @@ def make_env(config: dict[str, Any]) -> Any:
     return ParallelPettingZooEnv(FlatObservations(SlimParallelInfo(shaped)))
 
 
-def main() -> None:
-    """Train and print the mean episode return after each iteration."""
+def main(argv: list[str] | None = None) -> int:
+    """Train and print the mean episode return after each iteration; returns the exit status
+    (2: Ray is not installed, or a bad argument)."""
     parser = argparse.ArgumentParser(description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--layout", default="cramped_room")
@@ -73,11 +76,16 @@ def main() -> None:
                         help="weight of the shaped reward (0 = sparse only)")
     parser.add_argument("--iterations", type=int, default=10)
     parser.add_argument("--env-runners", type=int, default=0)
-    args = parser.parse_args()
-
-    import ray
-    from ray.rllib.algorithms.ppo import PPOConfig
-    from ray.tune.registry import register_env
+    args = parser.parse_args(argv)
+    if args.iterations < 1 or args.env_runners < 0:
+        parser.error("--iterations must be >= 1 and --env-runners >= 0")
+    try:
+        import ray
+        from ray.rllib.algorithms.ppo import PPOConfig
+        from ray.tune.registry import register_env
+    except ImportError as e:
+        print(f"rllib_ppo.py needs Ray RLlib ({e}); install it with: {INSTALL}", file=sys.stderr)
+        return 2
 
     ray.init(num_cpus=max(2, args.env_runners + 1))
     register_env(ENV_NAME, make_env)
@@ -97,7 +105,8 @@ def main() -> None:
     print("checkpoint:", algo.save().checkpoint.path)
     algo.stop()
     ray.shutdown()
+    return 0
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())

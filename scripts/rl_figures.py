@@ -16,6 +16,8 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
+import zipfile
 from collections import defaultdict
 from pathlib import Path
 from typing import Any
@@ -24,6 +26,7 @@ import numpy as np
 
 import agents
 from overcooked_po import parallel_env
+from overcooked_po.core.errors import OvercookedPOError
 
 LAYOUTS = ("cramped_room", "RSMM3")
 VIEW = "D4"
@@ -83,7 +86,8 @@ def reference_rows(episodes: int) -> list[list[str]]:
 def load_runs(root: Path) -> dict[str, list[dict[str, Any]]]:
     """Finished runs under ``root`` (those with a ``summary.json``) grouped by config name and
     length (``"<name>@<thousands of steps>k"``, so that seeds are pooled only at equal
-    steps): config, evaluations, summary, folder."""
+    steps): config, evaluations, summary, folder. A run with an unreadable or malformed file
+    is skipped whole, naming the file."""
     groups: dict[str, list[dict[str, Any]]] = defaultdict(list)
     for config in sorted(root.glob("*/config.json")):
         folder = config.parent
@@ -92,14 +96,47 @@ def load_runs(root: Path) -> dict[str, list[dict[str, Any]]]:
         if not npz.exists() or not summary_file.exists():
             print(f"skipping {folder} (unfinished)")
             continue
-        cfg = json.loads(config.read_text())
-        summary = json.loads(summary_file.read_text())
-        with np.load(npz) as d:
-            evals = {k: d[k] for k in ("timesteps", "results", "ep_lengths")}
-        key = f"{cfg['name']}@{summary['total_steps'] // 1000}k"
-        groups[key].append({"config": cfg, "evals": evals, "summary": summary,
-                            "folder": folder})
+        try:
+            run = _read_run(folder, config, summary_file, npz)
+        except RunError as e:
+            print(f"skipping {folder}: {e}")
+            continue
+        key = f"{run['config']['name']}@{run['summary']['total_steps'] // 1000}k"
+        groups[key].append(run)
     return dict(groups)
+
+
+class RunError(OvercookedPOError):
+    """A training run folder with a file that cannot be read or lacks a field."""
+
+
+def _read_run(folder: Path, config: Path, summary_file: Path, npz: Path) -> dict[str, Any]:
+    """The files of one finished run; RunError names the file at fault."""
+    values = {}
+    for path, fields in ((config, ("name", "algo", "layout", "view", "partner", "partner_view",
+                                   "tracker")),
+                         (summary_file, ("total_steps", "steps_per_s"))):
+        try:
+            values[path] = json.loads(path.read_text(encoding="utf-8"))
+        except (OSError, UnicodeDecodeError, ValueError, RecursionError) as e:
+            raise RunError(f"{path} cannot be read as JSON: {e}") from None
+        missing = [f for f in fields if not isinstance(values[path], dict) or f not in values[path]]
+        if missing:
+            raise RunError(f"{path} lacks {', '.join(missing)}")
+    if not isinstance(values[summary_file]["total_steps"], int):
+        raise RunError(f"{summary_file}: total_steps must be a whole number")
+    try:
+        with np.load(npz, allow_pickle=False) as d:
+            evals = {k: d[k] for k in ("timesteps", "results", "ep_lengths")}
+    except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile) as e:
+        raise RunError(f"{npz} is not an evaluation log of baselines.train: {e}") from None
+    n = len(evals["timesteps"])
+    if not (n and all(np.issubdtype(v.dtype, np.number) for v in evals.values())
+            and evals["results"].ndim == 2 and len(evals["results"]) == n
+            and evals["ep_lengths"].shape == evals["results"].shape):
+        raise RunError(f"{npz} holds no evaluations of numbers, one row per timestep")
+    return {"config": values[config], "evals": evals, "summary": values[summary_file],
+            "folder": folder}
 
 
 def final_play(run: dict[str, Any], episodes: int,
@@ -225,31 +262,48 @@ def curves_figure(groups: dict[str, list[dict[str, Any]]], path: Path,
     plt.close(fig)
 
 
-def main() -> None:
-    """Command-line entry."""
+def main(argv: list[str] | None = None) -> int:
+    """Command-line entry; returns the exit status (2: bad arguments, a missing ``--runs``
+    folder, an unwritable ``--out`` or a checkpoint that does not load; one line on stderr)."""
     parser = argparse.ArgumentParser(description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--runs", default="runs", help="folder of training run folders")
     parser.add_argument("--out", default="docs/rl_figures", help="folder for the outputs")
     parser.add_argument("--episodes", type=int, default=5, help="seeded episodes per team")
-    args = parser.parse_args()
+    args = parser.parse_args(argv)
+    runs, out = Path(args.runs), Path(args.out)
+    if args.episodes < 1:
+        return _fail(f"--episodes {args.episodes} must be >= 1")
+    if not runs.is_dir():
+        return _fail(f"--runs folder {str(runs)!r} does not exist (train runs with "
+                     "python -m baselines.train first)")
     import torch
 
     torch.set_num_threads(1)
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    groups = load_runs(Path(args.runs))
-    reference = reference_rows(args.episodes)
-    references = {f"{r[0]}|{r[1]}": (float(r[5].split(" ")[0]), float(r[6].split(" ")[0]))
-                  for r in reference}
-    table = markdown_table(reference + run_rows(groups, args.episodes))
-    table += "\nBelief channels against the plain learner at equal steps:\n\n"
-    table += belief_comparison(groups)
-    (out / "results.md").write_text(table)
-    curves_figure(groups, out / "learning_curves.png", references)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        groups = load_runs(runs)
+        reference = reference_rows(args.episodes)
+        references = {f"{r[0]}|{r[1]}": (float(r[5].split(" ")[0]), float(r[6].split(" ")[0]))
+                      for r in reference}
+        table = markdown_table(reference + run_rows(groups, args.episodes))
+        table += "\nBelief channels against the plain learner at equal steps:\n\n"
+        table += belief_comparison(groups)
+        (out / "results.md").write_text(table)
+        curves_figure(groups, out / "learning_curves.png", references)
+    except OvercookedPOError as e:
+        return _fail(str(e))
+    except OSError as e:
+        return _fail(f"cannot write into --out folder {str(out)!r}: {e}")
     print(table)
     print(f"wrote {out / 'results.md'} and {out / 'learning_curves.png'}")
+    return 0
+
+
+def _fail(message: str) -> int:
+    print(f"rl_figures.py: error: {message}", file=sys.stderr)
+    return 2
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())

@@ -2,9 +2,15 @@
 
 from __future__ import annotations
 
+import base64
+import io
 import json
+import pickle
+import re
 import subprocess
 import sys
+import zipfile
+from collections.abc import Callable
 from pathlib import Path
 
 import gymnasium as gym
@@ -18,10 +24,11 @@ pytest.importorskip("supersuit")
 
 import agents  # noqa: E402
 import baselines  # noqa: E402, F401  (registers "sb3")
+import baselines.policies as policies  # noqa: E402
 import overcooked_po  # noqa: E402, F401
 from baselines.callbacks import set_shaping_factor, shaping_factor  # noqa: E402
 from baselines.config import ConfigError, known_keys, load_config, make_config  # noqa: E402
-from baselines.policies import SB3Policy  # noqa: E402
+from baselines.policies import SB3Policy, load_model  # noqa: E402
 from baselines.train import main, make_selfplay_vec_env, make_training_env, train  # noqa: E402
 from baselines.wrappers import (  # noqa: E402
     BELIEF_CHANNELS,
@@ -29,7 +36,11 @@ from baselines.wrappers import (  # noqa: E402
     BeliefObservation,
     ShapedReward,
 )
-from overcooked_po.core.errors import ObservationError, OvercookedPOError  # noqa: E402
+from overcooked_po.core.errors import (  # noqa: E402
+    CheckpointError,
+    ObservationError,
+    OvercookedPOError,
+)
 from overcooked_po.envs import OvercookedPOEnv  # noqa: E402
 
 torch.set_num_threads(1)
@@ -81,14 +92,15 @@ def test_training_entry_writes_checkpoint_that_acts(name: str, tmp_path: Path) -
         obs, *_, info = env.step(action)
 
 
-def test_command_line_trains_and_resumes(tmp_path: Path) -> None:
+@pytest.mark.parametrize("trust", [[], ["--trust-checkpoint"]])
+def test_command_line_trains_and_resumes(trust: list[str], tmp_path: Path) -> None:
     config = tmp_path / "tiny.json"
     values = {**json.loads((CONFIGS / "ppo_astar_cramped_d4.json").read_text()), **TINY}
     config.write_text(json.dumps(values))
     out = tmp_path / "run"
     main(["--config", str(config), "--steps", "128", "--out", str(out), "--no-progress"])
     main(["--config", str(config), "--steps", "256", "--out", str(out), "--resume",
-          "--no-progress"])
+          "--no-progress", *trust])
     summary = json.loads((out / "summary.json").read_text())
     assert summary["total_steps"] == 256 and summary["steps_this_run"] == 128
     assert len(np.load(out / "eval" / "evaluations.npz")["timesteps"]) == 2
@@ -169,12 +181,15 @@ def test_unknown_config_key_names_it_and_the_known_keys(tmp_path: Path) -> None:
 
 
 def test_checkpoint_for_another_shape_names_both_shapes() -> None:
-    policy = SB3Policy(CHECKPOINTS / "ppo_astar_cramped_room_d4.zip")
+    path = CHECKPOINTS / "ppo_astar_cramped_room_d4.zip"
+    policy = SB3Policy(path)
     env = OvercookedPOEnv(layout="RSMM3", partner="astar")
     obs, info = env.reset(seed=0)
-    with pytest.raises(ObservationError, match=r"\(27, 4, 5\).*\(27, 5, 11\)"):
-        policy.act(obs, info)
-    with pytest.raises(OvercookedPOError, match="does not exist"):
+    for error in (CheckpointError, ObservationError):
+        with pytest.raises(error, match=r"\(27, 4, 5\).*\(27, 5, 11\)") as err:
+            policy.act(obs, info)
+        assert str(path) in str(err.value)
+    with pytest.raises(CheckpointError, match="does not exist"):
         SB3Policy(CHECKPOINTS / "missing.zip")
 
 
@@ -230,3 +245,432 @@ def test_rllib_env_wrapper_steps() -> None:
         obs, rewards, terminateds, truncateds, infos = env.step({a: 4 for a in obs})
         assert all(env.observation_space[a].contains(o) for a, o in obs.items())
     assert terminateds["__all__"] is False and set(infos["agent_0"]) == set(INFO_KEYS)
+
+
+# --- Checkpoints from outside: corrupt, foreign or crafted files ----------------------------
+
+CRAMPED = CHECKPOINTS / "ppo_astar_cramped_room_d4.zip"
+RSMM3 = CHECKPOINTS / "ppo_astar_rsmm3_d4.zip"
+
+
+def entries(path: Path = CRAMPED) -> dict[str, bytes]:
+    with zipfile.ZipFile(path) as archive:
+        return {name: archive.read(name) for name in archive.namelist()}
+
+
+def zip_bytes(files: dict[str, bytes], compression: int = zipfile.ZIP_STORED) -> bytes:
+    buffer = io.BytesIO()
+    with zipfile.ZipFile(buffer, "w", compression) as archive:
+        for name, content in files.items():
+            archive.writestr(name, content)
+    return buffer.getvalue()
+
+
+def with_data(change: Callable[[dict], object]) -> bytes:
+    """The cramped_room checkpoint with its ``data`` JSON changed by ``change``."""
+    files = entries()
+    data = json.loads(files["data"])
+    change(data)
+    files["data"] = json.dumps(data).encode()
+    return zip_bytes(files)
+
+
+def with_entry(name: str, content: bytes | None) -> bytes:
+    files = entries()
+    if content is None:
+        del files[name]
+    else:
+        files[name] = content
+    return zip_bytes(files)
+
+
+def torch_bytes(obj: object) -> bytes:
+    buffer = io.BytesIO()
+    torch.save(obj, buffer)
+    return buffer.getvalue()
+
+
+def policy_pth_with(change: Callable[[dict], object]) -> bytes:
+    state = torch.load(io.BytesIO(entries()["policy.pth"]), weights_only=True)
+    change(state)
+    return with_entry("policy.pth", torch_bytes(state))
+
+
+def garbled_pickle_in_policy_pth() -> bytes:
+    inner = entries_of(entries()["policy.pth"])
+    inner["archive/data.pkl"] = b"\x80\x02garbage"
+    return with_entry("policy.pth", zip_bytes(inner))
+
+
+def entries_of(content: bytes) -> dict[str, bytes]:
+    with zipfile.ZipFile(io.BytesIO(content)) as archive:
+        return {name: archive.read(name) for name in archive.namelist()}
+
+
+def declared_size(content: bytes, size: int) -> bytes:
+    """``content`` (a zip) with the central directory declaring each entry ``size`` bytes
+    unpacked, as a zip bomb does."""
+    out = bytearray(content)
+    start = out.find(b"PK\x01\x02")
+    while start != -1:
+        out[start + 24:start + 28] = size.to_bytes(4, "little")
+        start = out.find(b"PK\x01\x02", start + 4)
+    return bytes(out)
+
+
+def set_path(data: dict, keys: tuple[str, ...], value: object) -> None:
+    for key in keys[:-1]:
+        data = data[key]
+    data[keys[-1]] = value
+
+
+def pickled(data: dict, key: str, description: dict) -> None:
+    data[key] = {":type:": "<class 'function'>", ":serialized:": "gAROLg==", **description}
+
+
+#: fault class -> (case id, the file's bytes, a fragment the message must contain)
+BAD_CHECKPOINTS: dict[str, list[tuple[str, Callable[[], bytes], str]]] = {
+    "not a zip": [
+        ("empty file", lambda: b"", "not a zip file"),
+        ("text", lambda: b"this is a policy, trust me\n", "not a zip file"),
+        ("truncated", lambda: CRAMPED.read_bytes()[: CRAMPED.stat().st_size // 2],
+         "not a zip file"),
+        ("a torch file", lambda: b"\x80\x02}q\x00.", "not a zip file"),
+    ],
+    "entries": [
+        ("no data", lambda: with_entry("data", None), "no 'data' entry"),
+        ("no policy.pth", lambda: with_entry("policy.pth", None), "no 'policy.pth' entry"),
+        ("zip bomb (declared size)", lambda: declared_size(CRAMPED.read_bytes(), 2**31),
+         "bytes are read"),
+        ("too many entries", lambda: zip_bytes(
+            {**entries(), **{f"pad{i}": b"" for i in range(policies.MAX_ENTRIES)}}),
+         "entries"),
+    ],
+    "data entry": [
+        ("not UTF-8", lambda: with_entry("data", b"\xff\xfe{\x00"), "not valid JSON"),
+        ("bad JSON", lambda: with_entry("data", b'{"policy_class": '), "not valid JSON"),
+        ("JSON list", lambda: with_entry("data", b"[1, 2]"), "JSON object"),
+        ("deep nesting", lambda: with_entry("data", b"[" * 100_000), "not valid JSON"),
+        ("no policy_class", lambda: with_data(lambda d: d.pop("policy_class")),
+         "no policy_class"),
+    ],
+    "policy.pth": [
+        ("garbage", lambda: with_entry("policy.pth", b"\x00garbage" * 10), "'policy.pth'"),
+        ("truncated", lambda: with_entry("policy.pth", entries()["policy.pth"][:3000]),
+         "'policy.pth'"),
+        ("garbled pickle", garbled_pickle_in_policy_pth, "'policy.pth'"),
+        ("not a state dict", lambda: with_entry("policy.pth", torch_bytes([1, 2, 3])),
+         "state dict"),
+        ("other kitchen's weights",
+         lambda: with_entry("policy.pth", entries(RSMM3)["policy.pth"]), "size mismatch"),
+        ("missing tensor",
+         lambda: policy_pth_with(lambda s: s.pop("action_net.weight")), "action_net.weight"),
+        ("corrupt optimizer", lambda: with_entry("policy.optimizer.pth", b"nope"),
+         "'policy.optimizer.pth'"),
+    ],
+    "foreign spaces and classes": [
+        ("5 actions", lambda: with_data(
+            lambda d: set_path(d, ("action_space", "n"), "5")), "action space"),
+        ("box actions", lambda: with_data(
+            lambda d: set_path(d, ("action_space", ":type:"),
+                               "<class 'gymnasium.spaces.box.Box'>")), "action space"),
+        ("dict observations", lambda: with_data(
+            lambda d: set_path(d, ("observation_space", ":type:"),
+                               "<class 'gymnasium.spaces.dict.Dict'>")), "observation space"),
+        ("float64 observations", lambda: with_data(
+            lambda d: set_path(d, ("observation_space", "dtype"), "float64")),
+         "observation space"),
+        ("shape of strings", lambda: with_data(
+            lambda d: set_path(d, ("observation_space", "_shape"), ["27", "4", "5"])),
+         "observation space"),
+        ("huge observations", lambda: with_data(
+            lambda d: set_path(d, ("observation_space", "_shape"), [10**6, 10**6, 10])),
+         "observation space"),
+        ("unknown policy class", lambda: with_data(
+            lambda d: set_path(d, ("policy_class", "__module__"), "evil.policies")),
+         "evil.policies"),
+        ("unknown extractor", lambda: with_data(
+            lambda d: set_path(d, ("policy_kwargs", "features_extractor_class"),
+                               "<class 'os.system'>")), "os.system"),
+        ("lambda clip range", lambda: with_data(
+            lambda d: pickled(d, "clip_range", {})), "clip_range"),
+        ("pickled learning rate", lambda: with_data(
+            lambda d: pickled(d, "learning_rate", {})), "'learning_rate'"),
+        ("huge rollout buffer", lambda: with_data(lambda d: d.update(n_steps=10**9)),
+         "rollout buffer"),
+        ("n_envs a string", lambda: with_data(lambda d: d.update(n_envs="2")), "n_envs"),
+    ],
+}
+#: Faults in what SB3 would unpickle: a trusted load reads the pickles instead and may load.
+FOREIGN = "foreign spaces and classes"
+BAD_CASES = [
+    pytest.param(make, expected, fault != FOREIGN, id=f"{fault}: {case}")
+    for fault, cases in BAD_CHECKPOINTS.items() for case, make, expected in cases
+]
+
+
+@pytest.fixture
+def two_threads():
+    torch.set_num_threads(2)
+    yield
+    torch.set_num_threads(1)
+
+
+@pytest.mark.parametrize("make, expected, trusted_fails_too", BAD_CASES)
+def test_bad_checkpoint_is_a_checkpoint_error_naming_file_and_fault(
+    make: Callable[[], bytes], expected: str, trusted_fails_too: bool, tmp_path: Path,
+    two_threads: None,
+) -> None:
+    path = tmp_path / "model.zip"
+    path.write_bytes(make())
+    before = path.read_bytes()
+    with pytest.raises(CheckpointError) as err:
+        SB3Policy(path)
+    assert str(path) in str(err.value) and expected in str(err.value)
+    assert "\n" not in str(err.value)
+    # Nothing changed: no file written, the file untouched, torch's threads as they were.
+    assert [p.name for p in tmp_path.iterdir()] == ["model.zip"]
+    assert path.read_bytes() == before and torch.get_num_threads() == 2
+    if trusted_fails_too:
+        with pytest.raises(CheckpointError, match=re.escape(str(path))):
+            load_model(path, trust_pickle=True)
+
+
+def test_real_zip_bomb_is_refused_within_the_bound(tmp_path: Path, monkeypatch) -> None:
+    """A small file that unpacks to much more than MAX_BYTES is refused before unpacking."""
+    monkeypatch.setattr(policies, "MAX_BYTES", 2**20)
+    path = tmp_path / "bomb.zip"
+    files = {name: content for name, content in entries().items() if name != "policy.pth"}
+    path.write_bytes(zip_bytes({**files, "policy.pth": bytes(8 * 2**20)}, zipfile.ZIP_DEFLATED))
+    assert path.stat().st_size < 2**20
+    with pytest.raises(CheckpointError, match=r"unpacking to \d+ bytes") as err:
+        load_model(path)
+    assert str(path) in str(err.value)
+    monkeypatch.setattr(policies, "MAX_BYTES", 2**19)
+    with pytest.raises(CheckpointError, match="may have at most"):
+        load_model(CRAMPED)
+
+
+class Payload:
+    """Unpickling this writes ``marker``: how a crafted file would run code."""
+
+    def __init__(self, marker: Path) -> None:
+        self.marker = marker
+
+    def __reduce__(self):
+        return (Path.write_text, (self.marker, "code ran"))
+
+
+def payload_b64(marker: Path) -> str:
+    return base64.b64encode(pickle.dumps(Payload(marker))).decode()
+
+
+PICKLED_KEYS = sorted(k for k, v in json.loads(entries()["data"]).items()
+                      if isinstance(v, dict) and ":serialized:" in v)
+
+
+def probabilities(policy: SB3Policy, observations: list[np.ndarray]) -> np.ndarray:
+    return np.array([policy._probabilities(np.asarray(o, np.float32)) for o in observations])
+
+
+@pytest.fixture(scope="module")
+def cramped_observations() -> list[np.ndarray]:
+    env = OvercookedPOEnv(layout="cramped_room", partner="astar")
+    obs, _ = env.reset(seed=3)
+    rng = np.random.default_rng(3)
+    seen = [obs]
+    for _ in range(60):
+        obs, *_ = env.step(int(rng.integers(6)))
+        seen.append(obs)
+    return seen
+
+
+@pytest.mark.parametrize("key", [*PICKLED_KEYS, "extra_entry"])
+def test_pickled_payload_in_data_does_not_run(key: str, tmp_path: Path,
+                                              cramped_observations: list) -> None:
+    marker = tmp_path / "marker.txt"
+    path = tmp_path / "crafted.zip"
+
+    def plant(data: dict) -> None:
+        data.setdefault(key, {":type:": "<class 'object'>"})[":serialized:"] = payload_b64(marker)
+
+    path.write_bytes(with_data(plant))
+    assert PICKLED_KEYS and "policy_class" in PICKLED_KEYS and "observation_space" in PICKLED_KEYS
+    if key == "extra_entry":
+        with pytest.raises(CheckpointError, match="'extra_entry'.*trust_pickle=True"):
+            SB3Policy(path)
+    else:
+        crafted, clean = SB3Policy(path), SB3Policy(CRAMPED)
+        assert np.array_equal(probabilities(crafted, cramped_observations),
+                              probabilities(clean, cramped_observations))
+    assert not marker.exists()
+
+
+@pytest.mark.parametrize("key", ["lr_schedule", "extra_entry"])
+def test_trust_pickle_unpickles_as_sb3_does(key: str, tmp_path: Path) -> None:
+    marker = tmp_path / "marker.txt"
+    path = tmp_path / "crafted.zip"
+    path.write_bytes(with_data(lambda d: d.update(
+        {key: {":type:": "<class 'object'>", ":serialized:": payload_b64(marker)}})))
+    SB3Policy(path, trust_pickle=True)
+    assert marker.read_text() == "code ran"
+
+
+@pytest.mark.parametrize("trust_pickle", [False, True])
+def test_pickled_payload_in_policy_pth_does_not_run(trust_pickle: bool, tmp_path: Path) -> None:
+    marker = tmp_path / "marker.txt"
+    path = tmp_path / "crafted.zip"
+    path.write_bytes(with_entry("policy.pth", torch_bytes({"x": Payload(marker)})))
+    with pytest.raises(CheckpointError, match="'policy.pth' does not load as tensors") as err:
+        SB3Policy(path, trust_pickle=trust_pickle)
+    assert str(path) in str(err.value)
+    assert not marker.exists()
+
+
+@pytest.mark.parametrize("checkpoint, layout", [(CRAMPED, "cramped_room"), (RSMM3, "RSMM3")])
+def test_shipped_checkpoints_act_the_same_loaded_safely(checkpoint: Path, layout: str) -> None:
+    safe = SB3Policy(checkpoint, deterministic=False)
+    trusted = SB3Policy(checkpoint, deterministic=False, trust_pickle=True)
+    env = OvercookedPOEnv(layout=layout, partner="astar")
+    obs, info = env.reset(seed=1)
+    safe.reset(1)
+    trusted.reset(1)
+    actions = []
+    for _ in range(80):
+        action = safe.act(obs, info)
+        assert trusted.act(obs, info) == action
+        actions.append(action)
+        obs, *_, info = env.step(action)
+    assert len(set(actions)) > 1
+    assert safe.model.observation_space.shape == env.observation_space.shape
+
+
+@pytest.mark.parametrize("threads", [0, -1, 1.5, True, "2"])
+def test_torch_threads_must_be_a_whole_number(threads, two_threads: None) -> None:
+    with pytest.raises(OvercookedPOError, match=f"torch_threads={threads!r}"):
+        SB3Policy(CRAMPED, torch_threads=threads)
+    assert torch.get_num_threads() == 2
+
+
+def test_torch_threads_default_one_and_none_leaves_torch_alone(two_threads: None) -> None:
+    SB3Policy(CRAMPED, torch_threads=None)
+    assert torch.get_num_threads() == 2
+    SB3Policy(CRAMPED)
+    assert torch.get_num_threads() == 1
+    policy = agents.make_policy("sb3", path=CRAMPED, torch_threads=2)
+    assert isinstance(policy, SB3Policy) and torch.get_num_threads() == 2
+    with pytest.raises(OvercookedPOError, match="torch_thread"):
+        agents.make_policy("sb3", path=CRAMPED, torch_thread=2)
+
+
+def tiny_config(tmp_path: Path, **values) -> Path:
+    config = tmp_path / "tiny.json"
+    config.write_text(json.dumps(
+        {**json.loads((CONFIGS / "ppo_astar_cramped_d4.json").read_text()), **TINY, **values}))
+    return config
+
+
+@pytest.mark.parametrize("steps, expected", [(100, 100), (101, 102), (300, 300)])
+def test_steps_stop_training_at_n(steps: int, expected: int, tmp_path: Path) -> None:
+    """A rollout is 64 x 2 envs = 128 steps; training stops at N (rounded up to whole vector
+    steps of 2), not at the end of the rollout N falls in."""
+    out = tmp_path / "run"
+    main(["--config", str(tiny_config(tmp_path)), "--steps", str(steps), "--out", str(out),
+          "--no-progress"])
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["total_steps"] == expected == summary["steps_this_run"]
+    monitors = list((out / "monitor").glob("*.monitor.csv"))
+    assert len(monitors) == 2 and (out / "model.zip").is_file()
+
+
+def test_resume_from_a_bad_checkpoint_exits_clearly(tmp_path: Path, capsys) -> None:
+    """--resume with a checkpoint of another kitchen, a corrupt one, or one that needs
+    unpickling: exit status 2, one line naming the file, the run folder unchanged."""
+    out = tmp_path / "run"
+    checkpoints = out / "checkpoints"
+    checkpoints.mkdir(parents=True)
+    bad = checkpoints / "model_128_steps.zip"
+    for layout, content, expected in [
+        ("RSMM3", CRAMPED.read_bytes(), r"\(27, 4, 5\).*\(27, 5, 11\)"),
+        ("cramped_room", b"not a zip", "not a zip file"),
+        ("cramped_room", with_data(lambda d: pickled(d, "learning_rate", {})), "trust_pickle"),
+        ("cramped_room", with_entry("policy.pth", b"\x00" * 64), "'policy.pth'"),
+    ]:
+        config = tiny_config(tmp_path, layout=layout)
+        bad.write_bytes(content)
+        before = sorted(p.relative_to(out) for p in out.rglob("*"))
+        with pytest.raises(SystemExit) as exit_:
+            main(["--config", str(config), "--steps", "256", "--out", str(out), "--resume",
+                  "--no-progress"])
+        assert exit_.value.code == 2
+        err = capsys.readouterr().err
+        assert len(err.strip().splitlines()) == 1 and str(bad) in err
+        assert re.search(expected, err)
+        assert sorted(p.relative_to(out) for p in out.rglob("*")) == before
+
+
+def test_train_help_writes_nothing(tmp_path: Path, monkeypatch, capsys) -> None:
+    monkeypatch.chdir(tmp_path)
+    with pytest.raises(SystemExit) as exit_:
+        main(["--help"])
+    help_text = capsys.readouterr().out
+    assert exit_.value.code == 0 and "usage: python -m baselines.train" in help_text
+    assert "--trust-checkpoint" in help_text and "not learned from" in " ".join(help_text.split())
+    assert list(tmp_path.iterdir()) == []
+    with pytest.raises(SystemExit) as exit_:
+        main(["--config", str(CONFIGS / "ppo_astar_cramped_d4.json"), "--trust-checkpoint"])
+    assert exit_.value.code == 2 and "only with --resume" in capsys.readouterr().err
+    assert list(tmp_path.iterdir()) == []
+
+
+#: (id, the config file's text, what the one-line error names)
+BAD_TRAIN_CONFIGS = [
+    ("missing", None, "does not exist"),
+    ("bad JSON", '{"layout": "cramped_room",', "is not valid JSON"),
+    ("not an object", "[1, 2]", "must be a JSON object"),
+    ("unknown key", '{"learning_rat": 0.1}', "'learning_rat'"),
+    ("unknown algo", '{"algo": "dqn"}', "algo 'dqn'"),
+    ("zero envs", '{"n_envs": 0}', "n_envs=0"),
+    ("count a string", '{"eval_episodes": "3"}', "eval_episodes='3'"),
+    ("belief in self-play", '{"algo": "selfplay", "belief": true}', "belief=true"),
+    ("belief a string", '{"belief": "no"}', "belief='no'"),
+    ("gamma above 1", '{"gamma": 2}', "gamma=2"),
+    ("NaN learning rate", '{"learning_rate": NaN}', "learning_rate=nan"),
+    ("empty net_arch", '{"net_arch": []}', "net_arch=[]"),
+    ("negative seat", '{"learner_seat": -1}', "learner_seat=-1"),
+    ("unknown layout", '{"layout": "nowhere"}', "'nowhere'"),
+    ("unknown view", '{"view": "X7"}', "'X7'"),
+    ("unknown partner", '{"partner": "nobody"}', "'nobody'"),
+    ("unknown tracker", '{"belief": true, "tracker": "psychic"}', "'psychic'"),
+]
+
+
+@pytest.mark.parametrize("text, expected", [pytest.param(t, e, id=i)
+                                            for i, t, e in BAD_TRAIN_CONFIGS])
+def test_train_bad_config_exits_2_with_one_line(text: str | None, expected: str, tmp_path: Path,
+                                                monkeypatch, capsys) -> None:
+    monkeypatch.chdir(tmp_path)
+    config = tmp_path / "config.json"
+    if text is not None:
+        config.write_text(text)
+    with pytest.raises(SystemExit) as exit_:
+        main(["--config", str(config), "--steps", "64", "--no-progress"])
+    err = capsys.readouterr().err
+    assert exit_.value.code == 2 and expected in err and str(config) in err
+    assert len(err.strip().splitlines()) == 1
+    assert sorted(p.name for p in tmp_path.iterdir()) == ([] if text is None else ["config.json"])
+
+
+@pytest.mark.parametrize("observation", [
+    "a grid", object(), None, np.zeros((27, 4)), np.zeros((27, 4, 5, 1)), np.zeros((35, 4, 5)),
+    [[["x"] * 5] * 4] * 27,
+], ids=["text", "object", "None", "2-D", "4-D", "belief-sized", "strings"])
+def test_act_refuses_observations_it_cannot_use(observation, cramped_observations) -> None:
+    policy = SB3Policy(CRAMPED, deterministic=False)
+    policy.reset(5)
+    with pytest.raises(ObservationError, match=re.escape(str(CRAMPED))):
+        policy.act(observation, {})
+    fresh = SB3Policy(CRAMPED, deterministic=False)
+    fresh.reset(5)
+    obs = cramped_observations[10]
+    assert [policy.act(obs, {}) for _ in range(20)] == [fresh.act(obs, {}) for _ in range(20)]

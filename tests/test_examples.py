@@ -1,16 +1,22 @@
-"""Every script in examples/ runs, briefly, in its own process and does what it says."""
+"""Every script in examples/ runs, briefly, in its own process and does what it says; every
+script in examples/ and scripts/ answers --help without side effects and refuses bad input
+with one line and no traceback."""
 
 from __future__ import annotations
 
+import importlib.util
+import json
 import os
 import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLES = ROOT / "examples"
+SCRIPTS = ROOT / "scripts"
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 
 #: script -> a short run of it: (arguments, files it must write, text its output must contain,
@@ -106,3 +112,145 @@ def test_rllib_env_steps():
         assert all(env.observation_space[a].contains(o) for a, o in obs.items())
         obs, rewards, terminated, truncated, _ = env.step(dict.fromkeys(obs, 4))
         assert not terminated["__all__"] and not truncated["__all__"]
+
+
+def run_python(args: list[str], cwd: Path, env: dict[str, str] | None = None,
+               timeout: float = 120) -> subprocess.CompletedProcess:
+    """``python *args`` in ``cwd`` with the repository importable and no input to read."""
+    base = env if env is not None else dict(os.environ)
+    base["PYTHONPATH"] = os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")])
+    base["MPLBACKEND"] = "Agg"
+    return subprocess.run([sys.executable, *args], cwd=cwd, env=base, capture_output=True,
+                          text=True, timeout=timeout, stdin=subprocess.DEVNULL)
+
+
+def snapshot(folder: Path) -> dict[str, tuple[int, int]]:
+    """(mtime in ns, size) of every file under ``folder``."""
+    return {str(p.relative_to(folder)): (p.stat().st_mtime_ns, p.stat().st_size)
+            for p in folder.rglob("*") if p.is_file()}
+
+
+HELP_TARGETS = sorted(
+    [str(p.relative_to(ROOT)) for p in (*EXAMPLES.glob("*.py"), *SCRIPTS.glob("*.py"))]
+) + ["-m baselines.train"]
+
+
+@pytest.mark.parametrize("target", HELP_TARGETS)
+def test_help_prints_usage_and_changes_nothing(target: str, tmp_path: Path) -> None:
+    docs = snapshot(ROOT / "docs")
+    args = target.split() if target.startswith("-m") else [str(ROOT / target)]
+    done = run_python([*args, "--help"], tmp_path)
+    assert done.returncode == 0, done.stderr
+    assert "usage:" in done.stdout and "Traceback" not in done.stderr
+    assert list(tmp_path.iterdir()) == []
+    assert snapshot(ROOT / "docs") == docs
+
+
+def test_every_script_is_covered_by_the_help_test() -> None:
+    assert {p.name for p in SCRIPTS.glob("*.py")} <= {Path(t).name for t in HELP_TARGETS}
+    assert len(HELP_TARGETS) == len(list(EXAMPLES.glob("*.py"))) + len(
+        list(SCRIPTS.glob("*.py"))) + 1
+
+
+def _file_in_the_way(folder: Path) -> str:
+    (folder / "taken").write_text("a file, not a folder")
+    return "taken/gallery"
+
+
+#: (id, arguments (a callable gets the working folder and returns one argument), what stderr
+#: must name). tests/test_baselines.py feeds baselines.train its bad input.
+BAD_INPUT = [
+    ("rl_figures missing runs", ["scripts/rl_figures.py", "--runs", "no_such_runs"],
+     "'no_such_runs' does not exist"),
+    ("rl_figures no episodes", ["scripts/rl_figures.py", "--episodes", "0"], "--episodes 0"),
+    ("layout_gallery unwritable", ["scripts/layout_gallery.py", "--out", _file_in_the_way],
+     "taken/gallery"),
+    ("manual_control unknown layout",
+     ["examples/manual_control.py", "--headless-steps", "2", "--layout", "no_kitchen"],
+     "'no_kitchen'"),
+    ("manual_control unknown partner",
+     ["examples/manual_control.py", "--headless-steps", "2", "--partner", "nobody"],
+     "'nobody'"),
+]
+
+
+@pytest.mark.parametrize("args, expected", [pytest.param(a, e, id=i) for i, a, e in BAD_INPUT])
+def test_bad_input_exits_2_with_one_line(args: list, expected: str, tmp_path: Path) -> None:
+    argv = [a(tmp_path) if callable(a) else a for a in args]
+    argv[0] = str(ROOT / argv[0])
+    before = snapshot(tmp_path)
+    docs = snapshot(ROOT / "docs")
+    done = run_python(argv, tmp_path)
+    assert done.returncode == 2, done.stdout + done.stderr
+    assert "Traceback" not in done.stderr and expected in done.stderr
+    assert len(done.stderr.strip().splitlines()) == 1, done.stderr
+    assert snapshot(tmp_path) == before and snapshot(ROOT / "docs") == docs
+
+
+def test_manual_control_without_a_display_says_so(tmp_path: Path) -> None:
+    env = {k: v for k, v in os.environ.items()
+           if k not in ("DISPLAY", "WAYLAND_DISPLAY", "SDL_VIDEODRIVER")}
+    done = run_python([str(EXAMPLES / "manual_control.py")], tmp_path, env, timeout=60)
+    assert done.returncode == 2
+    assert "no display" in done.stderr and "--headless-steps" in done.stderr
+    assert "Traceback" not in done.stderr and list(tmp_path.iterdir()) == []
+
+
+def test_rllib_example_without_ray_prints_the_install_command(tmp_path: Path) -> None:
+    """Ray is hidden from the import system (``sys.modules["ray"] = None``), installed or not."""
+    code = ("import runpy, sys; sys.modules['ray'] = None; "
+            f"sys.argv = [{str(EXAMPLES / 'rllib_ppo.py')!r}, '--iterations', '1']; "
+            "runpy.run_path(sys.argv[0], run_name='__main__')")
+    done = run_python(["-c", code], tmp_path)
+    assert done.returncode == 2
+    assert 'pip install "overcooked_po[ray]"' in done.stderr
+    assert "Traceback" not in done.stderr and list(tmp_path.iterdir()) == []
+
+
+def _rl_figures():
+    spec = importlib.util.spec_from_file_location("rl_figures", SCRIPTS / "rl_figures.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def _write_run(folder: Path, name: str = "ppo", **broken: object) -> None:
+    (folder / "eval").mkdir(parents=True)
+    config = {"name": name, "algo": "ppo", "layout": "cramped_room", "view": "D4",
+              "partner": "astar", "partner_view": "D4", "tracker": "lp"}
+    summary = {"total_steps": 2000, "steps_per_s": 100.0}
+    (folder / "config.json").write_text(broken.get("config", json.dumps(config)))
+    (folder / "summary.json").write_text(broken.get("summary", json.dumps(summary)))
+    evals = {"timesteps": np.array([1000, 2000]), "results": np.ones((2, 3)),
+             "ep_lengths": np.full((2, 3), 400)}
+    evals.update(broken.get("evals", {}))
+    np.savez(folder / "eval" / "evaluations.npz", **evals)
+    if "npz_bytes" in broken:
+        (folder / "eval" / "evaluations.npz").write_bytes(broken["npz_bytes"])
+
+
+BROKEN_RUNS = {
+    "config not JSON": {"config": "{"},
+    "config a list": {"config": "[]"},
+    "config without view": {"config": json.dumps({"name": "x", "algo": "ppo"})},
+    "summary not JSON": {"summary": "\x00\x01"},
+    "summary steps a string": {"summary": json.dumps({"total_steps": "2k", "steps_per_s": 1})},
+    "npz corrupt": {"npz_bytes": b"PK\x03\x04broken"},
+    "npz empty": {"npz_bytes": b""},
+    "results not 2-D": {"evals": {"results": np.ones(2)}},
+    "results of strings": {"evals": {"results": np.array([["a"], ["b"]])}},
+    "lengths mismatched": {"evals": {"ep_lengths": np.ones((2, 2))}},
+}
+
+
+def test_rl_figures_skips_and_names_each_broken_run(tmp_path: Path, capsys) -> None:
+    rl_figures = _rl_figures()
+    _write_run(tmp_path / "good")
+    for i, broken in enumerate(BROKEN_RUNS.values()):
+        _write_run(tmp_path / f"broken_{i}", **broken)
+    groups = rl_figures.load_runs(tmp_path)
+    assert list(groups) == ["ppo@2k"] and [r["folder"].name for r in groups["ppo@2k"]] == ["good"]
+    assert groups["ppo@2k"][0]["evals"]["results"].shape == (2, 3)
+    out = capsys.readouterr().out
+    for i in range(len(BROKEN_RUNS)):
+        assert f"skipping {tmp_path / f'broken_{i}'}: {tmp_path / f'broken_{i}'}" in out
