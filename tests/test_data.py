@@ -421,8 +421,7 @@ def _unknown_layout(rec):
 
 @pytest.mark.parametrize("spoil, line, message", [
     (_three_actions, 3, "tick 0: 3 actions, expected 2 (one per agent)"),
-    (_three_actions_no_agent_list, 3,
-     "tick 0 cannot be replayed: joint action [1, 2, 4] has 3 actions"),
+    (_three_actions_no_agent_list, 3, "tick 0: 3 actions, expected 2 (one per agent)"),
     (_player_on_a_counter, 2, "state at t=0 does not fit layout 'cramped_room': player 0 "
                               "position (0, 0) is not a floor cell"),
     (_unknown_layout, 1, "cannot rebuild the layout: layout 'nosuch' is not built in"),
@@ -481,13 +480,13 @@ def test_validator_lists_every_bad_line(tmp_path):
     play(path, ticks=30)
     rec = records(path)
     rec[5]["actions"] = [4, 9]  # line 6
-    rec[8]["extra"] = True  # line 9: rejected by the schema only
+    rec[8]["extra"] = True  # line 9
     rec[12]["events"] = [["exploded", 0, 1, [1, 1], None, 0, 0]]  # line 13
     write_lines(path, rec)
     problems = validate_file(path)
     assert [(p.line, p.severity) for p in problems] == [(6, "error"), (9, "error"), (13, "error")]
     assert "actions [4, 9]" in problems[0].message
-    assert "'extra' was unexpected" in problems[1].message
+    assert "unknown key(s) 'extra'" in problems[1].message
 
 
 def test_validator_replays_and_finds_a_tampered_state(tmp_path):

@@ -26,10 +26,21 @@ Records, one JSON object per line (``"type"`` says which), in this order:
 
 ``schema/episode.schema.json`` holds the same rules as a JSON Schema (draft 2020-12).
 
+Reading checks, beyond the schema: plain UTF-8 JSON (no NaN or Infinity, no number too large
+for a float, no key twice in one object, no blank line), keys and types of every record, tick
+order (no tick repeated or skipped), snapshots that fit the layout
+(:func:`overcooked_po.core.checks.check_state`: cells, unique object ids), actions 0..5,
+events on the board, finite rewards, scores and response times, and SA records asked from the
+question bank (:data:`overcooked_po.sa.QUESTIONS`) with options of that question and variant,
+an answer among them, and no second answer to the same question and variant by the same
+respondent at the same tick. A line holds at most :data:`MAX_LINE_BYTES` bytes and a file
+(after gzip decompression) at most :data:`MAX_FILE_BYTES`; reading stops at either limit.
+
 A file whose records are all sound but which has no end record (or whose gzip stream or last
 line is cut off) still loads, with ``Episode.truncated`` set and a warning in
-``Episode.problems``. Anything else wrong (invalid JSON, a bad or misplaced record, another
-format version) makes :func:`read_episode` raise :class:`DataError` naming the file and line.
+``Episode.problems``. Anything else wrong makes :func:`read_episode` raise :class:`DataError`
+naming the file and line; :func:`check_file` is the one check that reading, studies and the
+validator share.
 """
 
 from __future__ import annotations
@@ -37,22 +48,25 @@ from __future__ import annotations
 import bisect
 import gzip
 import json
+import math
+import numbers
 import os
+import re
 import zlib
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from datetime import datetime, timezone
-from functools import cached_property
 from pathlib import Path
 from typing import Any, NamedTuple
 
 import numpy as np
 
 from ..compat.overcooked_ai import state_from_dict, state_to_dict
+from ..core.checks import check_state
 from ..core.errors import LayoutError, OvercookedPOError, StateError
-from ..core.layout import Item, Layout
+from ..core.layout import Layout
 from ..core.rules import EVENT_KINDS, N_ACTIONS, Event, check_joint_action, deliverable_soups, step
-from ..core.state import GameState
+from ..core.state import INGREDIENTS, ORIENTATIONS, GameState
 
 FORMAT = "overcooked_po.episode"
 VERSION = 1
@@ -114,35 +128,6 @@ class SARecord(NamedTuple):
 
 
 # -- layouts, states and events as JSON ------------------------------------------------------
-def _pairs(v: Any) -> tuple[tuple[int, int], ...]:
-    return tuple((int(x), int(y)) for x, y in v)
-
-
-def _recipes(v: Any) -> tuple[tuple[str, ...], ...]:
-    return tuple(tuple(r) for r in v)
-
-
-def _recipe_map(v: Any) -> dict[tuple[str, ...], float] | None:
-    return None if v is None else {tuple(r): value for r, value in v}
-
-
-def _items(v: Any) -> tuple[Item, ...]:
-    return tuple(Item(k, (int(p[0]), int(p[1])), tuple(i), int(c), h) for k, p, i, c, h in v)
-
-
-_DECODE: dict[str, Callable[[Any], Any]] = {
-    "terrain": tuple,
-    "start_positions": _pairs,
-    "start_orientations": _pairs,
-    "start_items": _items,
-    "recipe_values": _recipe_map,
-    "recipe_times": _recipe_map,
-    "all_orders": _recipes,
-    "bonus_orders": _recipes,
-    "aliases": tuple,
-}
-
-
 def _encode_setting(key: str, value: Any) -> Any:
     if key in ("recipe_values", "recipe_times"):
         return None if value is None else [[list(r), v] for r, v in sorted(value.items())]
@@ -176,15 +161,17 @@ def layout_from_json(name: str, settings: Mapping[str, Any]) -> Layout:
     """The layout named ``name`` with ``settings`` (as written by :func:`layout_to_json`)."""
     from .. import layouts
 
-    decoded = {k: _DECODE.get(k, lambda v: v)(v) for k, v in settings.items()}
+    if not isinstance(settings, Mapping):
+        raise LayoutError(f"layout {name!r}: settings must be an object, got "
+                          f"{type(settings).__name__}")
     try:
         base = layouts.load(name)
     except LayoutError:
         base = None
     if base is not None and base.name == name:
-        return base.replace(**decoded)
+        return base.replace(**settings)
     try:
-        return Layout(name=name, **decoded)
+        return Layout(name=name, **settings)
     except TypeError as e:
         raise LayoutError(f"layout {name!r} is not built in and its settings do not define it: "
                           f"{e}") from None
@@ -278,7 +265,10 @@ class EpisodeWriter:
             "created": created or datetime.now(timezone.utc).isoformat(timespec="seconds"),
             "meta": dict(meta or {}),
         }
+        if _too_deep(json.loads(_dumps(header["meta"], "header's meta"))):
+            raise DataError(f"meta is nested more than {MAX_DEPTH} deep")
         first = _dumps(header, "header") + self._state_line(initial_state)
+        self._sa_seen: set[tuple[int, str, str | None, int]] = set()
         self.path.parent.mkdir(parents=True, exist_ok=True)
         mode = "wb" if overwrite else "xb"
         if compress is None:
@@ -341,6 +331,16 @@ class EpisodeWriter:
 
         ``answer`` must be one of ``options`` or None; ``response_time_s`` is in seconds.
         """
+        for what, v in (("t", t), ("respondent", respondent)):
+            if isinstance(v, bool) or not isinstance(v, numbers.Integral):
+                raise DataError(f"SA record: {what} {v!r} must be a whole number", self.path)
+        if response_time_s is not None and (isinstance(response_time_s, bool)
+                                            or not isinstance(response_time_s, numbers.Real)):
+            raise DataError(f"SA record at t={t}: response_time_s {response_time_s!r} must be "
+                            "seconds or None", self.path)
+        if not isinstance(options, (list, tuple)):
+            raise DataError(f"SA record at t={t}: options {options!r} must be a list of strings",
+                            self.path)
         options = [str(o) for o in options]
         if not 0 <= int(t) <= self.t:
             raise DataError(f"SA record at t={t}: only ticks 0..{self.t} are recorded", self.path)
@@ -358,7 +358,15 @@ class EpisodeWriter:
             "respondent": int(respondent),
         }
         if meta:
-            record["meta"] = dict(meta)
+            record["meta"] = json.loads(_dumps(dict(meta), "sa record's meta"))
+        message = _check_sa(record, self.layout.n_players)
+        identity = _sa_identity(record)
+        if message is None and identity in self._sa_seen:
+            message = (f"SA record at t={t}: question {question!r} ({variant}) is answered twice "
+                       f"by agent {respondent} at this tick")
+        if message:
+            raise DataError(message, self.path)
+        self._sa_seen.add(identity)
         self._write(_dumps(record, "sa"))
         self._file.flush()
 
@@ -378,10 +386,15 @@ class EpisodeWriter:
                 reason = "interrupted"
         if reason not in END_REASONS:
             raise DataError(f"end reason {reason!r} is not one of {END_REASONS}", self.path)
+        score = self.score if score is None else score
+        if isinstance(score, numbers.Real) and not isinstance(score, bool):
+            score = int(score) if isinstance(score, numbers.Integral) else float(score)
+        if not _is_num(score):
+            raise DataError(f"end score {score!r} must be a finite number (of at most 2**53 if a "
+                            "whole number)", self.path)
         if self._last_snapshot != self.t:
             self._write(self._state_line(self._last_state))
             self._last_snapshot = self.t
-        score = self.score if score is None else score
         self._write(_dumps({"type": "end", "t": self.t, "score": score, "reason": reason}, "end"))
         self._file.flush()
         self.ended = True
@@ -404,27 +417,40 @@ class EpisodeWriter:
 
 
 # -- reading ---------------------------------------------------------------------------------
+#: What a file may hold, in bytes after gzip decompression: one line, and the whole file.
+MAX_LINE_BYTES = 16 * 2**20
+MAX_FILE_BYTES = 256 * 2**20
+#: How many errors of one file are listed before the rest of it is left unchecked.
+MAX_PROBLEMS = 100
+#: The deepest nesting of the free-form ``meta`` and ``layout_settings`` objects.
+MAX_DEPTH = 32
+_CHUNK = 2**18
+
+
 @dataclass(eq=False)
 class Episode:
     """One recorded participant-round, as read by :func:`read_episode`.
 
+    ``layout``: rebuilt from the header (or the one given to :func:`read_episode`);
     ``actions``: int8 array ``(ticks, agents)``; ``events[t]``: the events of tick ``t``;
-    ``state_dicts[t]``: the stored snapshot after ``t`` ticks; ``sa``: the SA answers in file
-    order; ``end``: the end record (None when the file is truncated); ``truncated``: whether
-    the file was cut off (no end record, a cut last line or gzip stream); ``problems``: warnings.
+    ``state_dicts[t]`` / ``states[t]``: the stored snapshot after ``t`` ticks, as stored and
+    as a checked state; ``sa``: the SA answers in file order; ``end``: the end record (None
+    when the file is truncated); ``truncated``: whether the file was cut off (no end record, a
+    cut last line or gzip stream); ``problems``: warnings.
     """
 
     path: Path
     header: dict[str, Any]
+    layout: Layout
     actions: np.ndarray
     events: list[list[Event]]
     state_dicts: dict[int, dict[str, Any]]
+    states: dict[int, GameState]
     sa: list[SARecord]
     end: dict[str, Any] | None
     truncated: bool = False
     problems: list[Problem] = field(default_factory=list)
     _lines: dict[tuple[str, int], int] = field(default_factory=dict, repr=False)
-    _layout: Layout | None = field(default=None, repr=False)
 
     def __repr__(self) -> str:
         return (f"Episode({str(self.path)!r}, participant={self.participant!r}, "
@@ -451,36 +477,12 @@ class Episode:
             return self.end["score"]
         return sum(e.sparse for tick in self.events for e in tick)
 
-    @property
-    def layout(self) -> Layout:
-        """The layout, rebuilt from the header (or the one given to :func:`read_episode`)."""
-        if self._layout is None:
-            try:
-                self._layout = layout_from_json(self.layout_name, self.header["layout_settings"])
-            except (TypeError, ValueError) as e:
-                raise DataError(f"cannot rebuild the layout: {e}; pass layout= to read_episode",
-                                self.path, 1) from None
-        return self._layout
-
-    @cached_property
-    def states(self) -> dict[int, GameState]:
-        """The stored snapshots as states, by tick."""
-        out = {}
-        layout = self.layout
-        for t, d in self.state_dicts.items():
-            try:
-                out[t] = state_from_json(d, layout)
-            except (StateError, KeyError, TypeError, ValueError) as e:
-                raise DataError(f"state at t={t} does not fit layout {self.layout_name!r}: {e}",
-                                self.path, self._lines.get(("state", t))) from None
-        return out
-
     def state_at(self, t: int) -> GameState:
         """The state after ``t`` ticks: the nearest earlier snapshot, replayed forward."""
         if not 0 <= t <= self.n_ticks:
             raise DataError(f"tick {t} is out of range; this episode has ticks 0..{self.n_ticks}",
                             self.path)
-        ticks = sorted(self.state_dicts)
+        ticks = sorted(self.states)
         start = ticks[bisect.bisect_right(ticks, t) - 1]
         state = self.states[start].copy()
         for k, a in enumerate(self.actions[start:t].tolist(), start):
@@ -539,77 +541,286 @@ def _difference(stored: GameState, replayed: GameState) -> str:
 
 
 def read_episode(path: str | os.PathLike, layout: Layout | None = None) -> Episode:
-    """Read an episode file (plain or gzip JSON Lines).
+    """Read and check an episode file (plain or gzip JSON Lines), without replaying it (see
+    :meth:`Episode.verify`).
 
     ``layout`` replaces the layout rebuilt from the header (for a layout that is not
     built in). Raises :class:`DataError` naming the file and line for a file that cannot be
     used; a truncated file loads with warnings in ``Episode.problems``.
     """
-    episode, _ = _parse(Path(path), collect=False)
-    episode._layout = layout
+    episode, _ = _parse(Path(path), collect=False, layout=layout)
+    assert episode is not None
     return episode
 
 
-def _read_lines(path: Path) -> tuple[list[bytes], bool, bool]:
-    """The file's lines, whether the last one lacks its newline, whether a gzip stream ends
-    early."""
-    if not path.exists():
-        raise DataError("no such episode file", path)
-    if not path.is_file():
-        raise DataError("not a file", path)
+def check_file(path: str | os.PathLike, replay: bool = True, collect: bool = False
+               ) -> tuple[Episode | None, list[Problem]]:
+    """The check of one episode file that :func:`read_episode`, :func:`load_study
+    <overcooked_po.data.load_study>` and the validator share: ``(episode, problems)``, the
+    episode None when any problem is an error.
+
+    Every record is checked (types, ranges, unknown keys, tick order, SA answers against the
+    question bank), every snapshot restored and checked against the layout, and with
+    ``replay`` the episode replayed through the engine. ``collect`` goes on after the first
+    error to list up to :data:`MAX_PROBLEMS` of them; the verdict is the same either way.
+    """
+    problems: list[Problem] = []
     try:
-        raw = path.read_bytes()
-    except OSError as e:
-        raise DataError(f"cannot read: {e.strerror}", path) from None
-    complete = True
-    if raw[:2] == b"\x1f\x8b":
-        raw, complete = _gunzip(raw, path)
-    elif path.suffix == ".gz":
-        raise DataError("not a gzip file, although its name ends with .gz", path)
-    lines = raw.split(b"\n")
-    cut = lines[-1] != b""
-    if not cut:
-        lines.pop()
-    return lines, cut, not complete
+        episode, problems = _parse(Path(path), collect)
+        if episode is not None and replay:
+            mismatches = episode.verify()
+            if mismatches:
+                return None, problems + mismatches
+    except DataError as e:
+        return None, [*problems, e.problem]
+    return episode, problems
 
 
-def _gunzip(raw: bytes, path: Path) -> tuple[bytes, bool]:
-    out = []
-    while raw:
-        d = zlib.decompressobj(wbits=31)
+# -- reading: lines --------------------------------------------------------------------------
+class _Lines:
+    """The lines of a file, gzip-inflated when it starts with the gzip magic, read in chunks
+    within :data:`MAX_LINE_BYTES` and :data:`MAX_FILE_BYTES`: ``(line number, bytes, whether
+    a newline ended it)``. After iterating, ``gzip_cut`` says whether a gzip stream ended
+    early."""
+
+    def __init__(self, path: Path) -> None:
+        self.path = path
+        self.gzip_cut = False
+        self.line = 0
+
+    def _error(self, message: str, line: int | None = None) -> DataError:
+        return DataError(message, self.path, line)
+
+    def __iter__(self) -> Iterator[tuple[int, bytes, bool]]:
+        path = self.path
+        if not path.exists():
+            raise self._error("no such episode file")
+        if not path.is_file():
+            raise self._error("not a file")
         try:
-            out.append(d.decompress(raw))
-        except zlib.error as e:
-            raise DataError(f"corrupt gzip data: {e}", path) from None
-        if not d.eof:
-            return b"".join(out), False
-        raw = d.unused_data.lstrip(b"\x00")
-    return b"".join(out), True
+            with open(path, "rb") as f:
+                yield from self._split(self._chunks(f))
+        except OSError as e:
+            raise self._error(f"cannot read: {e.strerror or e}") from None
+
+    def _split(self, chunks: Iterator[bytes]) -> Iterator[tuple[int, bytes, bool]]:
+        pending: list[bytes] = []  # the start of a line that has no newline yet
+        size = 0
+        for chunk in chunks:
+            if b"\n" not in chunk:
+                pending.append(chunk)
+                size += len(chunk)
+                if size > MAX_LINE_BYTES:
+                    raise self._too_long(self.line + 1)
+                continue
+            lines = (b"".join(pending) + chunk if pending else chunk).split(b"\n")
+            rest = lines.pop()
+            for line in lines:
+                self.line += 1
+                if len(line) > MAX_LINE_BYTES:
+                    raise self._too_long(self.line)
+                yield self.line, line, True
+            pending, size = ([rest], len(rest)) if rest else ([], 0)
+            if size > MAX_LINE_BYTES:
+                raise self._too_long(self.line + 1)
+        if pending:
+            self.line += 1
+            yield self.line, b"".join(pending), False
+
+    def _too_long(self, line: int) -> DataError:
+        return self._error(f"the line is longer than the limit of {MAX_LINE_BYTES} bytes "
+                           "(overcooked_po.data.episode.MAX_LINE_BYTES)", line)
+
+    def _too_big(self, what: str) -> DataError:
+        return self._error(f"{what} more than the limit of {MAX_FILE_BYTES} bytes "
+                           "(overcooked_po.data.episode.MAX_FILE_BYTES)")
+
+    def _chunks(self, f: Any) -> Iterator[bytes]:
+        head = f.read(2)
+        f.seek(0)
+        if head == b"\x1f\x8b":
+            yield from self._inflate(f)
+            return
+        if self.path.name.endswith(".gz"):
+            raise self._error("not a gzip file, although its name ends with .gz")
+        if os.fstat(f.fileno()).st_size > MAX_FILE_BYTES:
+            raise self._too_big("the file holds")
+        total = 0
+        while chunk := f.read(_CHUNK):
+            total += len(chunk)
+            if total > MAX_FILE_BYTES:
+                raise self._too_big("the file holds")
+            yield chunk
+
+    def _inflate(self, f: Any) -> Iterator[bytes]:
+        d = zlib.decompressobj(wbits=31)
+        data = b""
+        total = 0
+        full = False  # the last call stopped at _CHUNK bytes: zlib may hold more output
+        open_member = False
+        while True:
+            if not data and not full:
+                data = f.read(_CHUNK)
+                if not data:
+                    break
+            open_member = True
+            try:
+                out = d.decompress(data, _CHUNK)
+            except zlib.error as e:
+                raise self._error(f"corrupt gzip data at line {self.line + 1}: {e}",
+                                  self.line + 1) from None
+            total += len(out)
+            if total > MAX_FILE_BYTES:
+                raise self._too_big("the gzip data inflate to")
+            full = len(out) == _CHUNK
+            data = d.unconsumed_tail
+            if out:
+                yield out
+            if d.eof:
+                open_member = full = False
+                data = d.unused_data.lstrip(b"\x00")
+                while not data:
+                    more = f.read(_CHUNK)
+                    if not more:
+                        return
+                    data = more.lstrip(b"\x00")
+                d = zlib.decompressobj(wbits=31)
+        self.gzip_cut = open_member
 
 
+# -- reading: JSON ---------------------------------------------------------------------------
+class _Refused(Exception):
+    """A line or value the format refuses; the message says why."""
+
+
+def _refuse_constant(name: str) -> Any:
+    raise _Refused(f"invalid JSON ({name} is not a JSON number)")
+
+
+def _finite_float(text: str) -> float:
+    v = float(text)
+    if not math.isfinite(v):
+        raise _Refused(f"invalid JSON (the number {text[:40]} is too large for a float)")
+    return v
+
+
+def _unique_keys(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
+    d = dict(pairs)
+    if len(d) != len(pairs):
+        seen = set()
+        for k, _ in pairs:
+            if k in seen:
+                raise _Refused(f"invalid JSON (the key {k!r} appears twice in one object)")
+            seen.add(k)
+    return d
+
+
+_DECODER = json.JSONDecoder(object_pairs_hook=_unique_keys, parse_float=_finite_float,
+                            parse_constant=_refuse_constant)
+
+# The tick record as EpisodeWriter writes it when the tick has no events: read without JSON.
+_PLAIN_TICK = re.compile(
+    rb'\{"type":"tick","t":(0|[1-9][0-9]{0,17}),"actions":\[([0-5](?:,[0-5])*)\],"events":\[\]\}'
+)
+
+
+def _decode(raw: bytes) -> Any:
+    """The JSON value of one line; :class:`_Refused` for anything that is not plain JSON."""
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as e:
+        raise _Refused(f"not UTF-8 text: byte 0x{raw[e.start]:02x} at column {e.start + 1}"
+                       ) from None
+    nul = text.find("\x00")
+    if nul >= 0:
+        raise _Refused(f"a NUL byte at column {nul + 1}: this is not a line of text")
+    try:
+        return _DECODER.decode(text)
+    except json.JSONDecodeError as e:
+        raise _Refused(f"invalid JSON ({e.msg} at column {e.colno})") from None
+    except RecursionError:
+        raise _Refused("invalid JSON (arrays or objects nested too deeply)") from None
+    except ValueError as e:  # an integer literal beyond Python's digit limit
+        raise _Refused(f"invalid JSON ({str(e).split(';')[0]})") from None
+
+
+# -- reading: record checks ------------------------------------------------------------------
 def _is_int(v: Any) -> bool:
-    return isinstance(v, int) and not isinstance(v, bool)
+    return type(v) is int
+
+
+def _is_index(v: Any, n: int) -> bool:
+    return type(v) is int and 0 <= v < n
 
 
 def _is_num(v: Any) -> bool:
-    return isinstance(v, (int, float)) and not isinstance(v, bool)
+    """A finite number: a finite float, or an int a float holds exactly."""
+    t = type(v)
+    return (t is float and math.isfinite(v)) or (t is int and -2**53 <= v <= 2**53)
 
 
 def _is_str_map(v: Any) -> bool:
-    return isinstance(v, dict) and all(isinstance(x, str) for x in v.values())
+    return type(v) is dict and all(type(x) is str for x in v.values())
 
 
+def _too_deep(value: Any, limit: int = MAX_DEPTH) -> bool:
+    stack = [(value, 1)]
+    while stack:
+        v, depth = stack.pop()
+        if type(v) is dict:
+            children = v.values()
+        elif type(v) is list:
+            children = v
+        else:
+            continue
+        if depth > limit:
+            return True
+        stack.extend((c, depth + 1) for c in children)
+    return False
+
+
+def _keys(what: str, d: dict[str, Any], required: frozenset[str],
+          optional: frozenset[str] = frozenset()) -> str | None:
+    if d.keys() == required:
+        return None
+    missing = required - d.keys()
+    if missing:
+        return f"{what} has no {', '.join(map(repr, sorted(missing)))}"
+    unknown = d.keys() - required - optional
+    if unknown:
+        return (f"{what} has unknown key(s) {', '.join(map(repr, sorted(unknown)))}; allowed: "
+                f"{', '.join(sorted(required | optional))}")
+    return None
+
+
+class _Context(NamedTuple):
+    """What records are checked against: agents, the board's size in cells."""
+
+    n_agents: int
+    width: int
+    height: int
+
+    def is_cell(self, v: Any) -> bool:
+        return (type(v) is list and len(v) == 2 and _is_index(v[0], self.width)
+                and _is_index(v[1], self.height))
+
+
+_HEADER_KEYS = frozenset({"type", "format", "version", "participant", "layout",
+                          "layout_settings", "seed", "views", "agents", "fps", "snapshot_every",
+                          "created", "meta"})
 _HEADER_FIELDS: dict[str, tuple[Callable[[Any], bool], str]] = {
-    "participant": (lambda v: isinstance(v, str), "a string"),
-    "layout": (lambda v: isinstance(v, str), "a layout name"),
-    "layout_settings": (lambda v: isinstance(v, dict), "an object"),
-    "seed": (lambda v: v is None or _is_int(v), "an integer or null"),
+    "participant": (lambda v: type(v) is str and v != "", "a non-empty string"),
+    "layout": (lambda v: type(v) is str and v != "", "a layout name"),
+    "layout_settings": (lambda v: type(v) is dict and not _too_deep(v),
+                        f"an object nested at most {MAX_DEPTH} deep"),
+    "seed": (lambda v: v is None or (_is_int(v) and v >= 0), "a whole number >= 0 or null"),
     "views": (_is_str_map, "an object of view specs"),
     "agents": (_is_str_map, "an object of policy names"),
-    "fps": (lambda v: _is_int(v) and v > 0, "a positive integer"),
-    "snapshot_every": (lambda v: _is_int(v) and v > 0, "a positive integer (ticks)"),
-    "created": (lambda v: isinstance(v, str), "an ISO 8601 time"),
-    "meta": (lambda v: isinstance(v, dict), "an object"),
+    "fps": (lambda v: _is_int(v) and v > 0, "a positive whole number"),
+    "snapshot_every": (lambda v: _is_int(v) and v > 0, "a positive whole number (ticks)"),
+    "created": (lambda v: type(v) is str, "an ISO 8601 time"),
+    "meta": (lambda v: type(v) is dict and not _too_deep(v),
+             f"an object nested at most {MAX_DEPTH} deep"),
 }
 
 
@@ -618,167 +829,374 @@ def _check_header(rec: dict[str, Any]) -> str | None:
         return (f"not an {FORMAT} file: the header's format is {rec.get('format')!r}, "
                 f"expected {FORMAT!r}")
     version = rec.get("version")
-    if version not in SUPPORTED_VERSIONS:
+    if not _is_int(version) or version not in SUPPORTED_VERSIONS:
         supported = ", ".join(str(v) for v in SUPPORTED_VERSIONS)
         return (f"format version {version!r} is not supported; this version of overcooked_po "
                 f"reads version {supported}")
+    message = _keys("the header", rec, _HEADER_KEYS)
+    if message:
+        return message
     for key, (ok, what) in _HEADER_FIELDS.items():
-        if key not in rec:
-            return f"header has no {key!r}"
         if not ok(rec[key]):
-            return f"header {key!r} is {rec[key]!r}, expected {what}"
+            return f"header {key!r} is {_short(rec[key])}, expected {what}"
     return None
 
 
-def _check_event(v: Any) -> bool:
+def _short(v: Any) -> str:
+    text = repr(v)
+    return text if len(text) <= 80 else text[:77] + "..."
+
+
+def _check_event(v: Any, ctx: _Context) -> bool:
     return (
-        isinstance(v, list) and len(v) == 7 and v[0] in EVENT_KINDS
-        and (v[1] is None or _is_int(v[1])) and _is_int(v[2])
-        and isinstance(v[3], list) and len(v[3]) == 2 and all(_is_int(c) for c in v[3])
-        and (v[4] is None or _is_int(v[4])) and _is_num(v[5]) and _is_num(v[6])
+        type(v) is list and len(v) == 7 and v[0] in EVENT_KINDS
+        and (v[1] is None or _is_index(v[1], ctx.n_agents)) and _is_int(v[2]) and v[2] >= 0
+        and ctx.is_cell(v[3]) and (v[4] is None or (_is_int(v[4]) and v[4] >= 0))
+        and _is_num(v[5]) and _is_num(v[6])
     )
 
 
-def _check_body(rec: dict[str, Any], n_agents: int | None) -> str | None:
-    kind = rec["type"]
+_TICK_KEYS = frozenset({"type", "t", "actions", "events"})
+
+
+def _check_tick(rec: dict[str, Any], ctx: _Context) -> str | None:
+    t = rec["t"]
+    message = _keys(f"tick {t}", rec, _TICK_KEYS)
+    if message:
+        return message
+    actions = rec["actions"]
+    if type(actions) is not list or not all(_is_index(a, N_ACTIONS) for a in actions):
+        return f"tick {t}: actions {_short(actions)} must be a list of action indices 0..5"
+    if len(actions) != ctx.n_agents:
+        return f"tick {t}: {len(actions)} actions, expected {ctx.n_agents} (one per agent)"
+    events = rec["events"]
+    if type(events) is not list:
+        return f"tick {t}: events {_short(events)} must be a list"
+    for e in events:
+        if not _check_event(e, ctx):
+            return (f"tick {t}: event {_short(e)} is not [kind, agent, object_id, [x, y] on the "
+                    f"{ctx.width}x{ctx.height} board, other_id, sparse, shaped] with kind one of "
+                    f"{EVENT_KINDS} and finite rewards")
+    return None
+
+
+_STATE_KEYS = frozenset({"type", "t", "state"})
+_STATE_DICT_KEYS = frozenset({"players", "objects", "timestep", "next_id"})
+_STATE_DICT_OPTIONAL = frozenset({"bonus_orders", "all_orders"})
+_PLAYER_KEYS = frozenset({"position", "orientation", "held_object"})
+_OBJECT_KEYS = frozenset({"name", "position", "object_id"})
+_SOUP_KEYS = frozenset({"_ingredients", "cooking_tick", "_cooking_tick", "cook_time",
+                        "is_cooking", "is_ready", "is_idle"})
+_OBJECT_NAMES = ("onion", "tomato", "dish", "soup")
+_INGREDIENT_KEYS = frozenset({"name"})
+_INGREDIENT_OPTIONAL = frozenset({"position"})
+
+
+def _check_object_dict(o: Any, ctx: _Context, where: str) -> str | None:
+    if type(o) is not dict:
+        return f"{where} {_short(o)} is not an object"
+    message = _keys(where, o, _OBJECT_KEYS, _SOUP_KEYS if o.get("name") == "soup" else frozenset())
+    if message:
+        return message
+    if o["name"] not in _OBJECT_NAMES:
+        return f"{where}: name {_short(o['name'])} is not one of {_OBJECT_NAMES}"
+    if not ctx.is_cell(o["position"]):
+        return (f"{where}: position {_short(o['position'])} is not a cell of the "
+                f"{ctx.width}x{ctx.height} board")
+    if not _is_int(o["object_id"]) or o["object_id"] < 0:
+        return f"{where}: object_id {_short(o['object_id'])} must be a whole number >= 0"
+    for key in ("cooking_tick", "_cooking_tick", "cook_time"):
+        if key in o and (not _is_int(o[key]) or o[key] < -1):
+            return f"{where}: {key} {_short(o[key])} must be a whole number >= -1"
+    if o.get("cooking_tick", o.get("_cooking_tick")) != o.get("_cooking_tick",
+                                                              o.get("cooking_tick")):
+        return f"{where}: cooking_tick and _cooking_tick differ"
+    for key in ("is_cooking", "is_ready", "is_idle"):
+        if key in o and type(o[key]) is not bool:
+            return f"{where}: {key} {_short(o[key])} must be true or false"
+    ingredients = o.get("_ingredients", [])
+    if type(ingredients) is not list:
+        return f"{where}: _ingredients {_short(ingredients)} must be a list"
+    for i in ingredients:
+        if type(i) is not dict or _keys("", i, _INGREDIENT_KEYS, _INGREDIENT_OPTIONAL) \
+                or i["name"] not in INGREDIENTS or ("position" in i and not ctx.is_cell(
+                    i["position"])):
+            return (f"{where}: ingredient {_short(i)} is not {{\"name\": one of {INGREDIENTS}, "
+                    "\"position\": [x, y]}")
+    return None
+
+
+def _check_orders(v: Any, key: str, t: int) -> str | None:
+    if type(v) is not list or not all(
+            type(o) is dict and o.keys() == {"ingredients"} and type(o["ingredients"]) is list
+            and all(i in INGREDIENTS for i in o["ingredients"]) for o in v):
+        return (f"state at t={t}: {key} {_short(v)} must be a list of "
+                f"{{\"ingredients\": [...]}} of {INGREDIENTS}")
+    return None
+
+
+def _check_state(rec: dict[str, Any], ctx: _Context) -> str | None:
+    t = rec["t"]
+    message = _keys(f"state record at t={t}", rec, _STATE_KEYS)
+    if message:
+        return message
+    d = rec["state"]
+    if type(d) is not dict:
+        return f"state at t={t}: 'state' {_short(d)} is not an object"
+    message = _keys(f"state at t={t}", d, _STATE_DICT_KEYS, _STATE_DICT_OPTIONAL)
+    if message:
+        return message
+    for key in ("timestep", "next_id"):
+        if not _is_int(d[key]) or d[key] < 0:
+            return f"state at t={t}: {key} {_short(d[key])} must be a whole number >= 0"
+    players = d["players"]
+    if type(players) is not list or len(players) != ctx.n_agents:
+        return f"state at t={t}: players must be a list of {ctx.n_agents} players"
+    for i, p in enumerate(players):
+        where = f"state at t={t}: player {i}"
+        if type(p) is not dict:
+            return f"{where} {_short(p)} is not an object"
+        message = _keys(where, p, _PLAYER_KEYS)
+        if message:
+            return message
+        if not ctx.is_cell(p["position"]):
+            return (f"{where}: position {_short(p['position'])} is not a cell of the "
+                    f"{ctx.width}x{ctx.height} board")
+        o = p["orientation"]
+        if type(o) is not list or tuple(o) not in ORIENTATIONS or not all(map(_is_int, o)):
+            return (f"{where}: orientation {_short(o)} is not one of "
+                    f"{[list(x) for x in ORIENTATIONS]}")
+        if p["held_object"] is not None:
+            message = _check_object_dict(p["held_object"], ctx, f"{where}'s held object")
+            if message:
+                return message
+    objects = d["objects"]
+    if type(objects) is not list:
+        return f"state at t={t}: objects {_short(objects)} must be a list"
+    for k, o in enumerate(objects):
+        message = _check_object_dict(o, ctx, f"state at t={t}: object {k}")
+        if message:
+            return message
+    for key in _STATE_DICT_OPTIONAL & d.keys():
+        message = _check_orders(d[key], key, t)
+        if message:
+            return message
+    return None
+
+
+_SA_KEYS = frozenset({"type", "t", "question", "variant", "options", "answer",
+                      "response_time_s", "respondent"})
+_SA_OPTIONAL = frozenset({"meta"})
+
+
+def _check_sa(rec: dict[str, Any], n_agents: int) -> str | None:
+    """Why an SA record (as read, or about to be written) is unusable, or None."""
+    from ..sa.questions import QUESTION_IDS, get_question
+
+    t = rec["t"]
+    message = _keys(f"SA record at t={t}", rec, _SA_KEYS, _SA_OPTIONAL)
+    if message:
+        return message
+    qid, variant = rec["question"], rec["variant"]
+    if qid not in QUESTION_IDS:
+        return (f"SA record at t={t}: question {_short(qid)} is not in the question bank; "
+                f"known: {', '.join(QUESTION_IDS)}")
+    question = get_question(qid)
+    if variant not in question.variants:
+        return (f"SA record at t={t}: question {qid!r} has no variant {_short(variant)}; valid: "
+                f"{list(question.variants)}")
+    options = rec["options"]
+    if type(options) is not list or not options or not all(type(o) is str for o in options):
+        return f"SA record at t={t}: options {_short(options)} must be a non-empty list of strings"
+    valid = question.options_for(variant)
+    bad = [o for o in options if o not in valid]
+    if bad or len(set(options)) != len(options):
+        return (f"SA record at t={t}: options {_short(options)} must be different options of "
+                f"{qid!r} ({variant}): {list(valid)}")
+    if rec["answer"] is not None and rec["answer"] not in options:
+        return (f"SA record at t={t}: answer {_short(rec['answer'])} is not one of the options "
+                f"{options} or null")
+    rt = rec["response_time_s"]
+    if rt is not None and not (_is_num(rt) and rt >= 0):
+        return f"SA record at t={t}: response_time_s {_short(rt)} must be seconds >= 0 or null"
+    if not _is_index(rec["respondent"], n_agents):
+        return (f"SA record at t={t}: respondent {_short(rec['respondent'])} is not an agent "
+                f"index 0..{n_agents - 1}")
+    if type(rec.get("meta", {})) is not dict or _too_deep(rec.get("meta", {})):
+        return f"SA record at t={t}: meta must be an object nested at most {MAX_DEPTH} deep"
+    return None
+
+
+def _sa_identity(rec: Mapping[str, Any]) -> tuple[int, str, str | None, int]:
+    """What makes two SA records the same question asked twice: the tick, the question and
+    variant, and the respondent."""
+    return rec["t"], rec["question"], rec["variant"], rec["respondent"]
+
+
+_END_KEYS = frozenset({"type", "t", "score", "reason"})
+
+
+def _check_end(rec: dict[str, Any], ctx: _Context) -> str | None:
+    message = _keys("end record", rec, _END_KEYS)
+    if message:
+        return message
+    if not _is_num(rec["score"]):
+        return (f"end record: score {_short(rec['score'])} is not a finite number (of at most "
+                "2**53 if a whole number)")
+    if rec["reason"] not in END_REASONS:
+        return f"end record: reason {_short(rec['reason'])} is not one of {END_REASONS}"
+    return None
+
+
+_BODY_CHECKS: dict[str, Callable[[dict[str, Any], _Context], str | None]] = {
+    "tick": _check_tick,
+    "state": _check_state,
+    "sa": lambda rec, ctx: _check_sa(rec, ctx.n_agents),
+    "end": _check_end,
+}
+
+
+def _check_body(rec: dict[str, Any], ctx: _Context) -> str | None:
     t = rec.get("t")
     if not _is_int(t) or t < 0:
-        return f"{kind} record: 't' is {t!r}, expected a tick index >= 0"
-    if kind == "tick":
-        actions = rec.get("actions")
-        if not isinstance(actions, list) or not all(
-                _is_int(a) and 0 <= a < N_ACTIONS for a in actions) or not actions:
-            return f"tick {t}: actions {actions!r} must be a list of action indices 0..5"
-        if n_agents is not None and len(actions) != n_agents:
-            return f"tick {t}: {len(actions)} actions, expected {n_agents} (one per agent)"
-        events = rec.get("events")
-        if not isinstance(events, list):
-            return f"tick {t}: events {events!r} must be a list"
-        for e in events:
-            if not _check_event(e):
-                return (f"tick {t}: event {e!r} is not [kind, agent, object_id, [x, y], "
-                        f"other_id, sparse, shaped] with kind one of {EVENT_KINDS}")
-    elif kind == "state":
-        state = rec.get("state")
-        if not isinstance(state, dict) or not isinstance(state.get("players"), list) \
-                or not _is_int(state.get("next_id")):
-            return f"state at t={t}: 'state' must be a state dict with 'players' and 'next_id'"
-    elif kind == "sa":
-        return _check_sa(rec, n_agents)
-    elif kind == "end":
-        if not _is_num(rec.get("score")):
-            return f"end record: score {rec.get('score')!r} is not a number"
-        if rec.get("reason") not in END_REASONS:
-            return f"end record: reason {rec.get('reason')!r} is not one of {END_REASONS}"
-    return None
+        return f"{rec['type']} record: 't' is {_short(t)}, expected a tick index >= 0"
+    return _BODY_CHECKS[rec["type"]](rec, ctx)
 
 
-_SA_KEYS = ("question", "variant", "options", "answer", "response_time_s", "respondent")
+def _header_layout(header: dict[str, Any], given: Layout | None) -> tuple[Layout | None, str]:
+    """The episode's layout and why it does not fit the header ("" when it does)."""
+    layout = given
+    if layout is None:
+        try:
+            layout = layout_from_json(header["layout"], header["layout_settings"])
+        except (LookupError, TypeError, ValueError, AttributeError) as e:
+            return None, f"cannot rebuild the layout: {e}; pass layout= to read_episode"
+    if header["agents"] and len(header["agents"]) != layout.n_players:
+        return None, (f"header 'agents' names {len(header['agents'])} agents; layout "
+                      f"{layout.name!r} has {layout.n_players} players")
+    if header["fps"] != layout.fps:
+        return None, f"header fps {header['fps']} differs from the layout's fps {layout.fps}"
+    return layout, ""
 
 
-def _check_sa(rec: dict[str, Any], n_agents: int | None) -> str | None:
-    t = rec["t"]
-    missing = [k for k in _SA_KEYS if k not in rec]
-    if missing:
-        return f"SA record at t={t} has no {', '.join(map(repr, missing))}"
-    if not isinstance(rec.get("question"), str):
-        return f"SA record at t={t}: question {rec.get('question')!r} is not a question id"
-    if rec.get("variant") is not None and not isinstance(rec["variant"], str):
-        return f"SA record at t={t}: variant {rec['variant']!r} is not a string or null"
-    options = rec.get("options")
-    if not isinstance(options, list) or not all(isinstance(o, str) for o in options):
-        return f"SA record at t={t}: options {options!r} must be a list of strings"
-    if rec["answer"] is not None and rec["answer"] not in options:
-        return f"SA record at t={t}: answer {rec.get('answer')!r} is not one of {options} or null"
-    rt = rec.get("response_time_s")
-    if rt is not None and not (_is_num(rt) and rt >= 0):
-        return f"SA record at t={t}: response_time_s {rt!r} must be seconds >= 0 or null"
-    who = rec.get("respondent")
-    if not _is_int(who) or who < 0 or (n_agents is not None and who >= n_agents):
-        return f"SA record at t={t}: respondent {who!r} is not an agent index"
-    if not isinstance(rec.get("meta", {}), dict):
-        return f"SA record at t={t}: meta must be an object"
-    return None
+class _Stop(Exception):
+    """Enough problems listed: the rest of the file is not checked."""
 
 
-def _parse(
-    path: Path,
-    collect: bool,
-    check: Callable[[dict[str, Any]], str | None] | None = None,
-) -> tuple[Episode | None, list[Problem]]:
-    """Read a file. ``collect=False``: raise at the first error; ``True``: list every problem
-    (and return no episode if there were errors). ``check`` is an extra per-record check."""
-    file = str(path)
-    lines, cut, gzip_cut = _read_lines(path)
-    problems: list[Problem] = []
-    errors = 0
-    truncated = gzip_cut
+class _Report:
+    """Collects the problems of one file; with ``collect=False`` an error raises at once."""
 
-    def report(line: int | None, message: str, severity: str = "error") -> None:
-        nonlocal errors
+    def __init__(self, path: Path, collect: bool) -> None:
+        self.path, self.file, self.collect = path, str(path), collect
+        self.problems: list[Problem] = []
+        self.errors = 0
+
+    def __call__(self, line: int | None, message: str, severity: str = "error") -> None:
         if severity == "error":
-            if not collect:
-                raise DataError(message, path, line)
-            errors += 1
-        problems.append(Problem(file, line, message, severity))
+            if not self.collect:
+                raise DataError(message, self.path, line)
+            self.errors += 1
+        self.problems.append(Problem(self.file, line, message, severity))
+        if self.errors >= MAX_PROBLEMS:
+            self.problems.append(Problem(self.file, None, f"{self.errors} errors: the rest of "
+                                                          "the file is not checked"))
+            raise _Stop
 
-    if gzip_cut:
-        report(None, "the gzip stream ends early (file truncated)", "warning")
 
+def _parse(path: Path, collect: bool, layout: Layout | None = None
+           ) -> tuple[Episode | None, list[Problem]]:
+    """Read and check a file. ``collect=False``: raise :class:`DataError` at the first error;
+    ``True``: list the problems (and return no episode if there were errors)."""
+    report = _Report(path, collect)
+    source = _Lines(path)
+    lines = iter(source)
+    try:
+        episode = _read_records(path, lines, source, layout, report)
+    except _Stop:
+        return None, report.problems
+    except DataError as e:
+        if not collect:
+            raise
+        report.problems.append(e.problem)
+        return None, report.problems
+    finally:
+        lines.close()
+    if report.errors or episode is None:
+        return None, report.problems
+    episode.problems = report.problems
+    return episode, report.problems
+
+
+def _read_records(path: Path, lines: Iterator[tuple[int, bytes, bool]], source: _Lines,
+                  given: Layout | None, report: _Report) -> Episode | None:
     header = None
+    layout = None
+    ctx = _Context(0, 0, 0)
     actions: list[list[int]] = []
     events: list[list[Event]] = []
     state_dicts: dict[int, dict[str, Any]] = {}
     sa: list[SARecord] = []
+    sa_lines: dict[tuple[int, str, str | None, int], int] = {}
     end = None
     where: dict[tuple[str, int], int] = {}
-    n_agents = None
     n = 0  # the tick the next tick record should have
     last_snapshot = 0
     resync = False
-    for lineno, raw in enumerate(lines, 1):
-        if not raw.strip():
-            continue
-        try:
-            rec = json.loads(raw)
-        except ValueError as e:
-            if cut and lineno == len(lines):
-                report(lineno, "the last line is cut off (file truncated)", "warning")
-                truncated = True
-                break
-            detail = f"{e.msg} at column {e.colno}" if isinstance(e, json.JSONDecodeError) \
-                else str(e)
-            report(lineno, f"invalid JSON ({detail})")
-            resync = True
-            continue
-        kind = rec.get("type") if isinstance(rec, dict) else None
-        if kind not in RECORD_TYPES:
-            report(lineno, f"not an episode record: expected an object whose 'type' is one of "
-                           f"{RECORD_TYPES}, got {raw[:60].decode(errors='replace')!r}")
+    truncated = False
+    for lineno, raw, whole in lines:
+        if header is not None and (m := _PLAIN_TICK.fullmatch(raw)) is not None:
+            kind, t = "tick", int(m[1])
+            rec = {"type": kind, "t": t, "actions": [c - 48 for c in m[2][::2]], "events": []}
+            if len(rec["actions"]) != ctx.n_agents:
+                report(lineno, _check_tick(rec, ctx))
+                resync = True
+                continue
+        else:
+            if not raw.strip():
+                report(lineno, "the line is blank; an episode file holds one JSON record per "
+                               "line")
+                resync = True
+                continue
+            try:
+                rec = _decode(raw)
+            except _Refused as e:
+                if not whole:
+                    report(lineno, f"the last line is cut off (file truncated): {e}", "warning")
+                    truncated = True
+                    break
+                report(lineno, str(e))
+                resync = True
+                continue
+            kind = rec.get("type") if type(rec) is dict else None
+            if kind not in RECORD_TYPES:
+                got = _short(raw[:60].decode(errors="replace"))
+                report(lineno, f"not an episode record: expected an object whose 'type' is one "
+                               f"of {RECORD_TYPES}, got {got}")
+                if header is None:
+                    break
+                resync = True
+                continue
             if header is None:
-                break
-            resync = True
-            continue
-        if header is None:
-            if kind != "header":
-                report(lineno, f"missing header: the file starts with a {kind!r} record, not a "
-                               "header")
-                break
-            message = _check_header(rec) or (check(rec) if check else None)
+                if kind != "header":
+                    report(lineno, f"missing header: the file starts with a {kind!r} record, "
+                                   "not a header")
+                    break
+                message = _check_header(rec)
+                if not message:
+                    layout, message = _header_layout(rec, given)
+                if message:
+                    report(lineno, message)
+                    break
+                header = rec
+                where["header", 0] = lineno
+                ctx = _Context(layout.n_players, layout.width, layout.height)
+                continue
+            message = "a second header" if kind == "header" else _check_body(rec, ctx)
             if message:
                 report(lineno, message)
-                break
-            header = rec
-            where["header", 0] = lineno
-            n_agents = len(rec["agents"]) or None
-            continue
-        message = ("a second header" if kind == "header" else _check_body(rec, n_agents)) \
-            or (check(rec) if check else None)
-        if message:
-            report(lineno, message)
-            resync = True
-            continue
-        t = rec["t"]
+                resync = True
+                continue
+            t = rec["t"]
         if end is not None and kind != "sa":
             report(lineno, f"a {kind} record after the end record")
             continue
@@ -787,15 +1205,15 @@ def _parse(
             resync = False
         if kind == "tick":
             if t != n:
-                report(lineno, f"tick {t} out of order: expected tick {n}")
+                what = "repeated" if t < n else "out of order"
+                report(lineno, f"tick {t} {what}: expected tick {n}")
             if t - last_snapshot > header["snapshot_every"]:
                 report(lineno, f"no state snapshot in the {t - last_snapshot} ticks before tick "
                                f"{t} (snapshot_every={header['snapshot_every']})", "warning")
                 last_snapshot = t
             n = t + 1
-            n_agents = len(rec["actions"])
             actions.append(rec["actions"])
-            events.append([event_from_json(e) for e in rec["events"]])
+            events.append([event_from_json(e) for e in rec["events"]] if rec["events"] else [])
             where["tick", t] = lineno
         elif kind == "state":
             if t != n:
@@ -809,6 +1227,13 @@ def _parse(
             if t > n:
                 report(lineno, f"SA record at t={t} refers to a tick not recorded yet ({n} "
                                "ticks so far)")
+            identity = _sa_identity(rec)
+            if identity in sa_lines:
+                report(lineno, f"SA record at t={t}: question {rec['question']!r} "
+                               f"({rec['variant']}) is answered twice by agent "
+                               f"{rec['respondent']} at this tick (first on line "
+                               f"{sa_lines[identity]})")
+            sa_lines[identity] = lineno
             sa.append(SARecord(t, rec["question"], rec["variant"], tuple(rec["options"]),
                                rec["answer"], rec["response_time_s"], rec["respondent"],
                                rec.get("meta", {})))
@@ -817,23 +1242,30 @@ def _parse(
                 report(lineno, f"end record says t={t}, but {n} ticks are recorded")
             end = rec
             where["end", 0] = lineno
+    if source.gzip_cut:
+        report(source.line or None, "the gzip stream ends early (file truncated)", "warning")
+        truncated = True
     if header is None:
-        if not errors:
+        if not report.errors:
             report(None, "empty file: no header")
-        return None, problems
+        return None
     if 0 not in state_dicts:
         report(None, "no state snapshot at t=0")
-    elif end is None:
+        return None
+    if end is None:
         report(None, f"no end record: the episode stops after {len(actions)} ticks "
                      "(file truncated)", "warning")
         truncated = True
-    if errors:
-        return None, problems
-    width = n_agents or len(header["agents"])
-    array = np.array(actions, dtype=np.int8).reshape(len(actions), width)
-    episode = Episode(path, header, array, events, state_dicts, sa, end, truncated, problems,
-                      where)
-    return episode, problems
+    states = {}
+    for t, d in state_dicts.items():
+        try:
+            states[t] = state = state_from_json(d, layout)
+            check_state(layout, state)
+        except (StateError, KeyError, TypeError, ValueError) as e:
+            report(where["state", t], f"state at t={t} does not fit layout {layout.name!r}: {e}")
+    array = np.array(actions, dtype=np.int8).reshape(len(actions), ctx.n_agents)
+    return Episode(path, header, layout, array, events, state_dicts, states, sa, end, truncated,
+                   [], where)
 
 
 __all__ = [
@@ -843,10 +1275,15 @@ __all__ = [
     "Episode",
     "EpisodeWriter",
     "FORMAT",
+    "MAX_DEPTH",
+    "MAX_FILE_BYTES",
+    "MAX_LINE_BYTES",
+    "MAX_PROBLEMS",
     "Problem",
     "SARecord",
     "SUPPORTED_VERSIONS",
     "VERSION",
+    "check_file",
     "event_from_json",
     "event_to_json",
     "layout_from_json",

@@ -8,7 +8,7 @@ from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from .episode import EPISODE_SUFFIXES, DataError, Episode, Problem, _parse
+from .episode import EPISODE_SUFFIXES, DataError, Episode, Problem, check_file
 
 
 @dataclass(eq=False)
@@ -67,13 +67,14 @@ def episode_files(path: str | os.PathLike) -> list[Path]:
 def load_study(path: str | os.PathLike, verify: bool = True) -> Study:
     """Read every episode file under ``path`` (recursively) into a :class:`Study`.
 
-    A file that cannot be read is skipped and listed in ``study.problems`` with its file and
-    line; the other files still load. With ``verify`` (default; about 10 ms per 930-tick
-    file) every stored state is restored and the episode replayed through the engine, and a
-    file whose states, events or score the replay does not reproduce is skipped as well
-    (without it, a bad stored state only raises :class:`DataError` when it is used). A
-    second file for the same participant and layout is skipped too (listed). Raises
-    :class:`DataError` for a missing folder or one without episode files.
+    Each file gets the check of :func:`overcooked_po.data.episode.check_file`, the one
+    ``python -m overcooked_po.data.validate`` applies: a file with any error is skipped whole
+    and listed in ``study.problems`` with its file and line; the other files still load.
+    ``verify`` (default) also replays each episode through the engine and skips a file whose
+    states, events or score the replay does not reproduce; without it (faster) that replay is
+    left to the user, as ``evaluate.py`` does in its workers. A second file for the same
+    participant and layout is skipped too (listed). Raises :class:`DataError` for a missing
+    folder or one without episode files.
     """
     root = Path(path)
     if not root.exists():
@@ -86,16 +87,10 @@ def load_study(path: str | os.PathLike, verify: bool = True) -> Study:
         raise DataError(f"no episode files (*.jsonl, *.jsonl.gz) found in {str(root)!r}")
     study = Study(root)
     for file in files:
-        try:
-            episode, problems = _parse(file, collect=False)
-            mismatches = episode.verify() if verify else []
-        except DataError as e:
-            study.problems.append(e.problem)
-            continue
-        if mismatches:
-            study.problems.extend(mismatches)
-            continue
+        episode, problems = check_file(file, replay=verify)
         study.problems.extend(problems)
+        if episode is None:
+            continue
         key = (episode.participant, episode.layout_name)
         if key in study.episodes:
             study.problems.append(Problem(

@@ -1,8 +1,16 @@
-"""Check episode files against the format: the JSON Schema, the record order, and a replay.
+"""Check episode files against the format: every record, the record order, the snapshots
+against the layout, and a replay.
+
+The check is :func:`overcooked_po.data.episode.check_file`, the one :func:`load_study
+<overcooked_po.data.load_study>` (and so ``evaluate.py``) applies: a file this validator
+finds errors in is one a study skips, and the other way round. The JSON Schema
+(``schema/episode.schema.json``, :func:`load_schema`) documents the records; the built-in
+checks reject everything it rejects, and more.
 
 Command line: ``python -m overcooked_po.data.validate PATH...`` (files or folders, searched
-recursively for ``*.jsonl`` / ``*.jsonl.gz``) prints one line per problem and exits with 0
-when no file has errors (warnings allowed), 1 otherwise, 2 for a path that does not exist.
+recursively for ``*.jsonl`` / ``*.jsonl.gz``) prints one line per problem (at most
+``MAX_PROBLEMS`` errors per file) and exits with 0 when no file has errors (warnings allowed),
+1 otherwise, 2 for a path that does not exist.
 """
 
 from __future__ import annotations
@@ -11,12 +19,12 @@ import argparse
 import json
 import os
 import sys
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from functools import cache
 from pathlib import Path
 from typing import Any
 
-from .episode import DataError, Problem, _parse
+from .episode import Problem, check_file
 from .study import episode_files
 
 SCHEMA_PATH = Path(__file__).resolve().parent / "schema" / "episode.schema.json"
@@ -28,51 +36,12 @@ def load_schema() -> dict[str, Any]:
     return json.loads(SCHEMA_PATH.read_text())
 
 
-@cache
-def _schema_check() -> Callable[[dict[str, Any]], str | None] | None:
-    """A per-record check by the JSON Schema, or None when ``jsonschema`` is not installed.
-
-    Each record is checked against the ``$defs`` entry of its type, which is what the schema's
-    ``if``/``then`` rules select, and gives the clearest message."""
-    try:
-        import jsonschema
-    except ImportError:
-        return None
-    schema = load_schema()
-    validators = {
-        kind: jsonschema.Draft202012Validator({"$defs": schema["$defs"], "$ref": f"#/$defs/{kind}"})
-        for kind in schema["properties"]["type"]["enum"]
-    }
-
-    def check(record: dict[str, Any]) -> str | None:
-        validator = validators[record["type"]]
-        if validator.is_valid(record):
-            return None
-        error = jsonschema.exceptions.best_match(validator.iter_errors(record))
-        where = "/".join(str(p) for p in error.absolute_path)
-        return f"{record.get('type')} record{' at ' + where if where else ''}: {error.message}"
-
-    return check
-
-
 def validate_file(path: str | os.PathLike, replay: bool = True) -> list[Problem]:
-    """Every problem of one episode file (empty when it is sound).
-
-    Checks each record against the JSON Schema (when ``jsonschema`` is installed; else the
-    built-in checks of required keys and types only), the order of the records, and with
-    ``replay`` that replaying the actions through the engine reproduces every stored state,
-    the events and the score.
-    """
-    try:
-        episode, problems = _parse(Path(path), collect=True, check=_schema_check())
-    except DataError as e:
-        return [e.problem]
-    if episode is not None and replay:
-        try:
-            problems.extend(episode.verify())
-        except DataError as e:
-            problems.append(e.problem)
-    return problems
+    """Every problem of one episode file (empty when it is sound): the check
+    :func:`load_study <overcooked_po.data.load_study>` applies, listing every error (up to
+    ``MAX_PROBLEMS``) rather than stopping at the first; ``replay`` replays the actions through
+    the engine."""
+    return check_file(path, replay=replay, collect=True)[1]
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -96,9 +65,6 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"no episode files (*.jsonl, *.jsonl.gz) in {', '.join(args.paths)}",
               file=sys.stderr)
         return 2
-    if _schema_check() is None:
-        print("jsonschema is not installed: checking required keys and types only "
-              "(pip install jsonschema)", file=sys.stderr)
     bad = warned = 0
     for file in files:
         problems = validate_file(file, replay=not args.no_replay)
