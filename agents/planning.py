@@ -91,6 +91,25 @@ def astar(
     return None
 
 
+#: Most entries the distance rows of one kitchen keep (about 100 bytes each).
+_DIST_ENTRIES = 1 << 20
+
+
+class _Rows(dict):
+    """Rows ``start -> {cell: distance}`` computed on first use; the oldest dropped above
+    ``size`` rows (at least 16)."""
+
+    def __init__(self, compute: Any, size: int) -> None:
+        super().__init__()
+        self._compute, self._size = compute, max(16, size)
+
+    def __missing__(self, start: Pos) -> dict[Pos, int]:
+        if len(self) >= self._size:
+            self.pop(next(iter(self)), None)
+        row = self[start] = self._compute(start)
+        return row
+
+
 class Kitchen:
     """Planning tables of one layout (all distances in cells, one cell per move)."""
 
@@ -108,8 +127,12 @@ class Kitchen:
             )
         #: The move action from a floor cell to a neighbouring one.
         self.move_action = {(p, q): a for p in floor for a, q in self.neighbors[p]}
-        #: ``dist[a][b]``: shortest path length in cells, for the reachable cells only.
-        self.dist: dict[Pos, dict[Pos, int]] = {p: self._bfs(p) for p in floor}
+        #: ``dist[a][b]``: shortest path length in cells, for the reachable cells only. On
+        #: large kitchens a row is computed when first used and the oldest rows are dropped.
+        self.dist: dict[Pos, dict[Pos, int]] = _Rows(self._bfs, _DIST_ENTRIES // len(floor))
+        if len(floor) ** 2 <= _DIST_ENTRIES:
+            for p in floor:
+                self.dist[p] = self._bfs(p)
         access: dict[Pos, list[tuple[Pos, int]]] = {}
         for p in sorted(floor):
             for a, (dx, dy) in enumerate(ORIENTATIONS):

@@ -35,9 +35,11 @@ symmetric: A sees B's cell iff B sees A's cell, and it is invariant under the bo
 90-degree symmetries. The agent's own cell is always visible. A cell is visible under a ``+los``
 view when the view's geometry covers it and it is in line of sight.
 
-Masks are never recomputed per step: a :class:`MaskTable` precomputes every (position,
-orientation) mask of a view on a board once, and :func:`visible_mask` looks tables up in a
-cache. Returned arrays are read-only views into the table.
+Masks are never recomputed per step: a :class:`MaskTable` holds every (position, orientation)
+mask of a view on a board, and :func:`visible_mask` looks tables up in a cache. On a board whose
+whole table would exceed :data:`TABLE_BUDGET` bytes (4 bytes per pair of cells), a table computes
+a pose's mask the first time it is asked for and keeps the recently used ones. Returned arrays
+are read-only.
 """
 
 from __future__ import annotations
@@ -45,7 +47,9 @@ from __future__ import annotations
 import functools
 import numbers
 import re
-from collections.abc import Sequence
+import threading
+from collections import OrderedDict
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, NamedTuple, TypeAlias
 
@@ -320,53 +324,66 @@ def line_of_sight(terrain: Sequence[str], start: Pos, end: Pos) -> bool:
     return not _blocked(opaque, a, b)
 
 
-@functools.lru_cache(maxsize=32)
-def _los_offsets(h: int, w: int) -> tuple[np.ndarray, ...]:
-    """Offset tables of every segment on an h x w board, padded; indexed [dy + h-1, dx + w-1]."""
-    segs = {(dx, dy): _segment(dx, dy) for dy in range(-(h - 1), h) for dx in range(-(w - 1), w)}
-    n_in = max(1, max(len(s[0]) for s in segs.values()))
-    n_co = max(1, max(len(s[1]) for s in segs.values()))
-    inner = np.zeros((2 * h - 1, 2 * w - 1, n_in), np.int64)  # flat deltas dy*w + dx
-    inner_pad = np.ones(inner.shape, bool)
-    ca = np.zeros((2 * h - 1, 2 * w - 1, n_co), np.int64)
-    cb = np.zeros_like(ca)
-    co_pad = np.ones(ca.shape, bool)
-    for (dx, dy), (cells, corners) in segs.items():
-        i, j = dy + h - 1, dx + w - 1
-        for k, (cx, cy) in enumerate(cells):
-            inner[i, j, k] = cy * w + cx
-            inner_pad[i, j, k] = False
-        for k, ((ax, ay), (bx, by)) in enumerate(corners):
-            ca[i, j, k] = ay * w + ax
-            cb[i, j, k] = by * w + bx
-            co_pad[i, j, k] = False
-    return inner, inner_pad, ca, cb, co_pad
+def _los_pairs(opaque: np.ndarray, px, py, tx, ty) -> np.ndarray:
+    """Line of sight for many (viewer, target) cell pairs: 1-D int arrays of cells on the board
+    of ``opaque``; returns a bool array, True where the target is in sight of the viewer.
 
-
-def _los_clear(opaque: np.ndarray) -> np.ndarray:
-    """``clear[py, px, ty, tx]``: target (tx, ty) in line of sight of (px, py)."""
-    h, w = opaque.shape
-    n = h * w
-    inner, inner_pad, ca, cb, co_pad = _los_offsets(h, w)
-    flat = np.append(opaque.ravel(), False)  # index n: a padding slot that never blocks
-    ty = np.arange(h)[None, :, None]
-    tx = np.arange(w)[None, None, :]
-    px = np.arange(w)[:, None, None]
-    clear = np.empty((h, w, h, w), bool)
-    for py in range(h):
-        i = ty - py + h - 1
-        j = tx - px + w - 1  # -> (w, h, w) offset indices for positions (px, py)
-        base = (py * w + px)[..., None]
-        cells = np.where(inner_pad[i, j], n, base + inner[i, j])
-        blocked = flat[cells].any(-1)
-        a = np.where(co_pad[i, j], n, base + ca[i, j])
-        b = np.where(co_pad[i, j], n, base + cb[i, j])
-        blocked |= (flat[a] & flat[b]).any(-1)
-        clear[py] = ~blocked
-    return clear
+    The segment walk of :func:`_segment`, vectorised over the pairs; pairs are visited longest
+    first so each step only touches the pairs still walking.
+    """
+    w = opaque.shape[1]
+    flat = opaque.ravel()
+    dx, dy = tx - px, ty - py
+    ax, ay = np.abs(dx), np.abs(dy)
+    length = ax + ay
+    order = np.argsort(-length, kind="stable")
+    ax, ay, length = ax[order], ay[order], length[order]
+    sx = np.where(dx[order] < 0, -1, 1)
+    sy = np.where(dy[order] < 0, -w, w)  # a step in y, as a flat index delta
+    base = (py * w + px)[order]
+    x = np.zeros_like(ax)
+    y = np.zeros_like(ay)
+    blocked = np.zeros(len(ax), bool)
+    # active[k]: how many pairs need more than k steps (lengths are sorted, longest first)
+    steps = int(length[0]) if len(length) else 0
+    active = np.searchsorted(-length, -np.arange(steps), side="left")
+    for k in range(steps):
+        n = active[k]
+        xk, yk, axk, ayk = x[:n], y[:n], ax[:n], ay[:n]
+        xl, yl = xk < axk, yk < ayk
+        both = xl & yl
+        cx = (2 * xk + 1) * ayk  # crossing of the next vertical grid line, times 2*ax*ay
+        cy = (2 * yk + 1) * axk  # crossing of the next horizontal grid line
+        go_x = xl & ~(both & (cy < cx))
+        go_y = yl & ~(both & (cx < cy))
+        corner = np.flatnonzero(both & (cx == cy))
+        if len(corner):
+            c_sx, c_sy = sx[corner], sy[corner]
+            c_x, c_y, c_base = xk[corner], yk[corner], base[corner]
+            grazed_a = flat[c_base + c_y * c_sy + (c_x + 1) * c_sx]
+            grazed_b = flat[c_base + (c_y + 1) * c_sy + c_x * c_sx]
+            blocked[corner] |= grazed_a & grazed_b
+        xk += go_x
+        yk += go_y
+        inner = (go_x | go_y) & ((xk != axk) | (yk != ayk))
+        blocked[:n] |= inner & flat[base[:n] + yk * sy[:n] + xk * sx[:n]]
+    out = np.empty(len(order), bool)
+    out[order] = ~blocked
+    return out
 
 
 # --------------------------------------------------------------------------- tables
+
+#: Largest :attr:`MaskTable.masks` kept in memory, in bytes (4 bytes per pair of cells: about
+#: a 45x45 kitchen). Larger boards compute each pose's mask when first asked for it.
+TABLE_BUDGET = 16 * 2**20
+#: Bytes of per-pose masks a table computed on demand keeps (the oldest dropped first).
+POSE_CACHE_BUDGET = 8 * 2**20
+#: Bytes of tables :func:`mask_table` keeps cached (least recently used dropped).
+CACHE_BUDGET = 256 * 2**20
+#: Most line-of-sight work for one pose, in cell steps (cells in sight range times the longest
+#: walk to them); a line-of-sight view above it is refused (a 200x200 ``full+los`` is just in).
+LOS_WORK_LIMIT = 2**24
 
 
 def _check_position(position: Pos, shape: Pos) -> Pos:
@@ -400,15 +417,35 @@ def _normalize(
     return v, hw, (rows if v.line_of_sight else None)
 
 
-class MaskTable:
-    """Every visibility mask of one view on one board, computed once.
+def _read_only(a: np.ndarray) -> np.ndarray:
+    a.flags.writeable = False
+    return a
 
-    ``masks[y, x, o]`` is the read-only ``(height, width)`` bool mask of an agent at cell
-    ``(x, y)`` facing ``ORIENTATIONS[o]`` (N, S, E, W). ``shape`` is ``(height, width)`` in
-    cells; ``terrain`` (row strings) is required for line-of-sight views and ignored otherwise.
+
+class MaskTable:
+    """Every visibility mask of one view on one board.
+
+    :meth:`mask` gives the read-only ``(height, width)`` bool mask of an agent at a cell facing
+    a direction. ``shape`` is ``(height, width)`` in cells; ``terrain`` (row strings) is
+    required for line-of-sight views and ignored otherwise. When the whole table fits
+    :data:`TABLE_BUDGET` it is computed at once; otherwise each pose's mask is computed when
+    first asked for (the view's window of radius r pasted into the board) and the latest
+    ones are kept, :data:`POSE_CACHE_BUDGET` bytes in all. Line-of-sight views whose per-pose
+    work exceeds :data:`LOS_WORK_LIMIT` raise ViewError.
     """
 
-    __slots__ = ("_lookup", "masks", "shape", "terrain", "view")
+    __slots__ = (
+        "_clear",
+        "_kernels",
+        "_lookup",
+        "_masks",
+        "_opaque",
+        "_reach",
+        "nbytes",
+        "shape",
+        "terrain",
+        "view",
+    )
 
     def __init__(
         self, view: ViewLike, shape: Sequence[int], terrain: Sequence[str] | None = None
@@ -417,25 +454,108 @@ class MaskTable:
         self.view: View = v
         self.shape: Pos = (h, w)
         self.terrain: tuple[str, ...] | None = rows
-        y = np.arange(h)
-        x = np.arange(w)
-        dx = x[None, None, None, :] - x[None, :, None, None]  # [py, px, ty, tx]
-        dy = y[None, None, :, None] - y[:, None, None, None]
-        masks = np.stack([_covers(v, dx, dy, fx, fy) for fx, fy in ORIENTATIONS], axis=2)
+        # the view's window: offsets |dx| <= rx, |dy| <= ry cells
+        r = v.radius
+        rx, ry = (w - 1, h - 1) if r is None else (min(r, w - 1), min(r, h - 1))
+        self._reach = (rx, ry)
+        dy, dx = np.mgrid[-ry : ry + 1, -rx : rx + 1]
+        self._kernels = tuple(_covers(v, dx, dy, fx, fy) for fx, fy in ORIENTATIONS)
+        self._opaque = None if rows is None else opaque_cells(rows)
+        cells = h * w
+        table_bytes = 4 * cells * cells
+        los_work = 0  # line-of-sight cell steps for every pose
         if rows is not None:
-            masks &= _los_clear(opaque_cells(rows))[:, :, None]
-        masks.flags.writeable = False
-        self.masks: np.ndarray = masks
-        self._lookup: dict[tuple[Pos, Pos], np.ndarray] = {
-            ((px, py), o): masks[py, px, k]
-            for py in range(h)
-            for px in range(w)
-            for k, o in enumerate(ORIENTATIONS)
-        }
+            sight = min((2 * rx + 1) * (2 * ry + 1), cells) * max(rx + ry, 1)
+            if sight > LOS_WORK_LIMIT:
+                raise ViewError(
+                    f"view {str(v)!r} on a {w}x{h} board needs {sight:,} cell steps of line of "
+                    f"sight per pose, above the limit of {LOS_WORK_LIMIT:,}; use a smaller radius "
+                    "(e.g. 'D9+los') or the view without '+los'"
+                )
+            los_work = sight * cells
+        self._masks: np.ndarray | None = None
+        self._clear = None
+        if table_bytes <= TABLE_BUDGET and los_work <= LOS_WORK_LIMIT:
+            masks = self._all_masks()
+            lookup = {
+                ((px, py), o): masks[py, px, k]
+                for py in range(h)
+                for px in range(w)
+                for k, o in enumerate(ORIENTATIONS)
+            }
+            self._masks = masks
+            self._lookup: dict[tuple[Pos, Pos], np.ndarray] = lookup
+            self.nbytes: int = table_bytes + 256 * 4 * cells
+        else:
+            n = max(8, POSE_CACHE_BUDGET // cells)
+            self._lookup = _Poses(self._pose, (h, w), n)
+            self.nbytes = n * (cells + 256)
+            if rows is not None:
+                self._clear = functools.lru_cache(maxsize=max(2, n // 4))(self._sight)
+                self.nbytes += max(2, n // 4) * cells
+
+    @property
+    def masks(self) -> np.ndarray:
+        """Read-only bool array ``[y, x, o, ty, tx]``: the mask of an agent at cell ``(x, y)``
+        facing ``ORIENTATIONS[o]`` (N, S, E, W); ViewError above :data:`TABLE_BUDGET`."""
+        if self._masks is None:
+            h, w = self.shape
+            need = 4 * (h * w) ** 2
+            if need > TABLE_BUDGET:
+                raise ViewError(
+                    f"the whole mask table of view {str(self.view)!r} on a {w}x{h} board would "
+                    f"take {need:,} bytes, above the budget of {TABLE_BUDGET:,}; ask for one "
+                    "pose with mask(position, orientation)"
+                )
+            self._masks = self._all_masks()
+        return self._masks
+
+    def _all_masks(self) -> np.ndarray:
+        h, w = self.shape
+        rx, ry = self._reach
+        masks = np.zeros((h, w, 4, h, w), bool)
+        for k, kernel in enumerate(self._kernels):
+            # pad the window to every offset on the board: padded[dy + h-1, dx + w-1]
+            padded = np.zeros((2 * h - 1, 2 * w - 1), bool)
+            padded[h - 1 - ry : h + ry, w - 1 - rx : w + rx] = kernel
+            windows = np.lib.stride_tricks.sliding_window_view(padded, (h, w))
+            masks[:, :, k] = windows[::-1, ::-1]  # [py, px] -> padded[h-1-py :, w-1-px :]
+        if self._opaque is not None:
+            py, px, ty, tx = np.nonzero(masks.any(axis=2))
+            masks[py, px, :, ty, tx] &= _los_pairs(self._opaque, px, py, tx, ty)[:, None]
+        return _read_only(masks)
+
+    def _window(self, px: int, py: int) -> tuple[int, int, int, int]:
+        """Board rows ``y0:y1`` and columns ``x0:x1`` of the view's window at cell (px, py)."""
+        h, w = self.shape
+        rx, ry = self._reach
+        return max(0, py - ry), min(h, py + ry + 1), max(0, px - rx), min(w, px + rx + 1)
+
+    def _sight(self, position: Pos) -> np.ndarray:
+        """Line of sight from ``position`` to every cell of its window (bool, window shape)."""
+        px, py = position
+        y0, y1, x0, x1 = self._window(px, py)
+        ty, tx = np.mgrid[y0:y1, x0:x1]
+        ty, tx = ty.ravel(), tx.ravel()
+        viewer_x, viewer_y = np.full_like(tx, px), np.full_like(ty, py)
+        clear = _los_pairs(self._opaque, viewer_x, viewer_y, tx, ty)
+        return clear.reshape(y1 - y0, x1 - x0)
+
+    def _pose(self, px: int, py: int, k: int) -> np.ndarray:
+        """The mask at cell (px, py) facing ``ORIENTATIONS[k]``, computed."""
+        rx, ry = self._reach
+        y0, y1, x0, x1 = self._window(px, py)
+        window = self._kernels[k][y0 - py + ry : y1 - py + ry, x0 - px + rx : x1 - px + rx]
+        if self._clear is not None:
+            window = window & self._clear((px, py))
+        out = np.zeros(self.shape, bool)
+        out[y0:y1, x0:x1] = window
+        return _read_only(out)
 
     def mask(self, position: Pos, orientation: Pos) -> np.ndarray:
         """The read-only ``(height, width)`` mask at ``position`` ``(x, y)`` facing
-        ``orientation`` ``(dx, dy)``, in O(1)."""
+        ``orientation`` ``(dx, dy)``: a lookup, or on large boards computed the first time a
+        pose is asked for and then looked up."""
         try:
             return self._lookup[(position, orientation)]
         except (KeyError, TypeError):
@@ -448,25 +568,78 @@ class MaskTable:
         return f"MaskTable(view={str(self.view)!r}, shape={self.shape}{los})"
 
 
-@functools.lru_cache(maxsize=128)
-def _table(view: View, shape: Pos, terrain: tuple[str, ...] | None) -> MaskTable:
-    return MaskTable(view, shape, terrain)
+class _Poses(dict):
+    """Masks by ``(position, orientation)`` on a board of ``shape`` (height, width) cells,
+    computed on first use; the oldest dropped above ``size`` entries. Only normalised keys
+    (int cells on the board, an ``ORIENTATIONS`` entry) are computed; others are a KeyError."""
+
+    def __init__(self, compute: Callable[[int, int, int], np.ndarray], shape: Pos, size: int):
+        super().__init__()
+        self._compute, self._shape, self._size = compute, shape, size
+
+    def __missing__(self, key: tuple[Pos, Pos]) -> np.ndarray:
+        try:
+            (x, y), orientation = key
+            k = _ORIENTATION_INDEX[orientation]
+        except (TypeError, ValueError, KeyError):
+            raise KeyError(key) from None
+        h, w = self._shape
+        if x.__class__ is not int or y.__class__ is not int or not (0 <= x < w and 0 <= y < h):
+            raise KeyError(key)
+        if len(self) >= self._size:
+            self.pop(next(iter(self)), None)
+        mask = self[key] = self._compute(x, y, k)
+        return mask
+
+
+class _TableCache:
+    """Mask tables by normalised arguments, least recently used dropped above a byte budget."""
+
+    def __init__(self, budget: int) -> None:
+        self.budget = budget
+        self._tables: OrderedDict[tuple, MaskTable] = OrderedDict()
+        self._bytes = 0
+        self._lock = threading.Lock()
+
+    def get(self, key: tuple[View, Pos, tuple[str, ...] | None]) -> MaskTable:
+        with self._lock:
+            table = self._tables.get(key)
+            if table is not None:
+                self._tables.move_to_end(key)
+                return table
+            table = MaskTable(*key)
+            self._tables[key] = table
+            self._bytes += table.nbytes
+            if self._bytes > self.budget:
+                while self._bytes > self.budget and len(self._tables) > 1:
+                    self._bytes -= self._tables.popitem(last=False)[1].nbytes
+                _table_raw.cache_clear()  # it may hold the dropped tables
+            return table
+
+    @property
+    def nbytes(self) -> int:
+        """Bytes of the tables held."""
+        return self._bytes
+
+
+_TABLES = _TableCache(CACHE_BUDGET)
 
 
 @functools.lru_cache(maxsize=512)
 def _table_raw(view: ViewLike, shape: Sequence[int], terrain: Sequence[str] | None) -> MaskTable:
-    return _table(*_normalize(view, shape, terrain))
+    return _TABLES.get(_normalize(view, shape, terrain))
 
 
 def mask_table(
     view: ViewLike, shape: Sequence[int], terrain: Sequence[str] | None = None
 ) -> MaskTable:
     """The cached :class:`MaskTable` of ``view`` on a board of ``shape`` ``(height, width)``
-    cells; equal arguments give the same table object. Pass terrain as a tuple for speed."""
+    cells; equal arguments give the same table object while it stays cached (the cache holds
+    at most :data:`CACHE_BUDGET` bytes of tables). Pass terrain as a tuple for speed."""
     try:
         return _table_raw(view, shape, terrain)
     except TypeError:  # unhashable arguments (a list shape or terrain): normalise first
-        return _table(*_normalize(view, shape, terrain))
+        return _TABLES.get(_normalize(view, shape, terrain))
 
 
 def visible_mask(
@@ -480,7 +653,7 @@ def visible_mask(
     cells facing ``orientation`` ``(dx, dy)`` on a board of ``shape`` ``(height, width)`` cells.
 
     ``view`` is a string (``"D4"``) or a View; ``terrain`` (row strings) is required for
-    line-of-sight views. A cached table lookup, not a computation; do not write to the result.
+    line-of-sight views. A cached lookup; do not write to the result.
     """
     return mask_table(view, shape, terrain).mask(position, orientation)
 

@@ -7,14 +7,22 @@ Masks below are drawn as rows of '#' (visible) and '.' (hidden), row 0 on top, x
 from __future__ import annotations
 
 import json
+import re
 import time
+import tracemalloc
 from fractions import Fraction
 from pathlib import Path
 
+import gymnasium as gym
 import numpy as np
 import pytest
 
+import overcooked_po
+from overcooked_po import visibility
+from overcooked_po.belief import BeliefChain
 from overcooked_po.core.errors import OvercookedPOError, ViewError
+from overcooked_po.core.layout import Layout, make_layout
+from overcooked_po.core.rules import step
 from overcooked_po.visibility import (
     ORIENTATIONS,
     PAPER_ROBOT_VIEWS,
@@ -617,6 +625,228 @@ def test_los_golden_masks():
     assert golden == _golden_payload()
     # One entry, as drawn in the file, for the reader.
     assert golden["masks"]["D4+los"]["5,1,S"][2:] == ["..#.###....", "...........", "..........."]
+
+
+# ---------------------------------------------------------------------------- large kitchens
+
+
+def big_kitchen(n: int, counters: float = 0.0, seed: int = 0) -> Layout:
+    """An n x n kitchen: a counter border with a pot, dispensers and a serving station on the
+    top row, floor inside (a fraction ``counters`` of it counters), players 1 and 2 top left."""
+    rng = np.random.default_rng(seed)
+    inner = rng.choice(list("X "), p=[counters, 1 - counters], size=(n - 2, n - 2))
+    rows = ["XPODS" + "X" * (n - 5)]
+    rows += ["X" + "".join(r) + "X" for r in inner]
+    rows.append("X" * n)
+    rows[1] = "X12" + rows[1][3:]
+    return make_layout(f"big{n}", rows)
+
+
+def direct_mask(view: View, position, orientation, shape) -> np.ndarray:
+    """The mask by View.covers cell by cell (within the radius: covers is False beyond it);
+    a full view covers every cell."""
+    if view.kind == "full":
+        return np.ones(shape, bool)
+    h, w = shape
+    px, py = position
+    r = view.radius
+    want = np.zeros(shape, bool)
+    for y in range(max(0, py - r), min(h, py + r + 1)):
+        for x in range(max(0, px - r), min(w, px + r + 1)):
+            want[y, x] = view.covers(x - px, y - py, orientation)
+    return want
+
+
+def bounded(run, mib: float = 200, seconds: float = 5.0):
+    """Run ``run()``; assert its peak traced memory and its wall time stay under the bounds."""
+    tracemalloc.start()
+    start = time.perf_counter()
+    try:
+        out = run()
+        peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    elapsed = time.perf_counter() - start
+    assert peak < mib * 2**20, f"peak {peak / 2**20:.0f} MiB"
+    assert elapsed < seconds, f"{elapsed:.1f} s"
+    return out
+
+
+BIG = big_kitchen(200)
+
+
+def test_parallel_env_on_a_200x200_kitchen_is_bounded_and_exact():
+    views = {"agent_0": "D4", "agent_1": "V6"}
+
+    def run():
+        env = overcooked_po.parallel_env(layout=BIG, views=views)
+        history = [env.reset(seed=0)[1]]
+        for a in (1, 2, 1, 2, 5, 3):
+            history.append(env.step(dict.fromkeys(env.agents, a))[4])
+        return history
+
+    history = bounded(run)
+    for infos in history:
+        for agent, info in infos.items():
+            p = info["state"].players[info["agent_index"]]
+            want = direct_mask(View.parse(views[agent]), p.position, p.orientation, BIG.shape)
+            assert np.array_equal(info["visible_mask"], want), (agent, p)
+
+
+def test_gym_env_on_a_200x200_kitchen_is_bounded():
+    def run():
+        env = gym.make("OvercookedPO-v0", layout=BIG, partner="stay", view="O5")
+        env.reset(seed=0)
+        return [env.step(a) for a in (1, 2, 2, 1, 5)]
+
+    steps = bounded(run)
+    assert all(obs.shape[1:] == BIG.shape for obs, *_ in steps)  # (channels, height, width)
+
+
+def test_default_partner_plans_on_a_large_kitchen_in_bounded_memory():
+    layout = big_kitchen(60)  # all-pairs distance tables would take about 1 GB here
+
+    def run():
+        env = gym.make("OvercookedPO-v0", layout=layout)
+        env.reset(seed=0)
+        return [env.step(a) for a in (1, 2, 4)]
+
+    assert len(bounded(run, seconds=10.0)) == 3
+
+
+def test_belief_chain_on_a_200x200_kitchen_is_bounded():
+    def run():
+        state = BIG.initial_state()
+        chain = BeliefChain(BIG, robot_view="V6", user_view="D4").reset(state)
+        for a in ((1, 2), (2, 1), (1, 1), (5, 5)):
+            state, _ = step(BIG, state, a)
+            chain.update(state)
+        return chain, state
+
+    chain, state = bounded(run)
+    user = state.players[1]
+    assert np.array_equal(
+        chain.pred_observation.mask,
+        direct_mask(View.parse("D4"), user.position, user.orientation, BIG.shape),
+    )
+
+
+@pytest.mark.parametrize("spec", ALL_VIEWS)
+def test_masks_on_a_large_board_match_the_formula(spec):
+    shape = (200, 170)
+    h, w = shape
+    rng = np.random.default_rng(1)
+    corners = [(0, 0), (w - 1, 0), (0, h - 1), (w - 1, h - 1), (w // 2, 0), (0, h // 2)]
+    poses = corners + [(int(rng.integers(w)), int(rng.integers(h))) for _ in range(10)]
+    view = View.parse(spec)
+    for p in poses:
+        for o in ORIENTATIONS:
+            mask = visible_mask(spec, p, o, shape)
+            assert not mask.flags.writeable
+            assert np.array_equal(mask, direct_mask(view, p, o, shape)), (spec, p, NAMES[o])
+            assert visible_mask(spec, p, o, shape) is mask  # cached
+
+
+@pytest.mark.parametrize("spec", ["D5+los", "V6+los", "O3+los"])
+def test_los_masks_on_a_large_board_match_the_reference(spec):
+    layout = big_kitchen(60, counters=0.25, seed=3)
+    opaque = opaque_cells(layout.terrain)
+    view = View.parse(spec)
+    table = mask_table(spec, layout.shape, layout.terrain)
+    rng = np.random.default_rng(2)
+    for _ in range(6):
+        p = (int(rng.integers(60)), int(rng.integers(60)))
+        for o in ORIENTATIONS:
+            geometry = direct_mask(view, p, o, layout.shape)
+            want = np.zeros_like(geometry)
+            for y, x in zip(*np.nonzero(geometry), strict=True):
+                want[y, x] = _ref_line_of_sight(opaque, p, (int(x), int(y)))
+            assert np.array_equal(table.mask(p, o), want), (spec, p, NAMES[o])
+
+
+@pytest.mark.parametrize("board", ["BOARD", "RSMM3", "random"])
+@pytest.mark.parametrize(
+    "spec", ["D4", "V3", "O9", "full", "O0", "D4+los", "V6+los", "O2+los", "full+los"]
+)
+def test_masks_computed_per_pose_equal_the_whole_table(board, spec, monkeypatch):
+    terrain = {"BOARD": BOARD, "RSMM3": RSMM3}.get(board) or _random_board(
+        np.random.default_rng(11), 7, 13
+    )
+    shape = (len(terrain), len(terrain[0]))
+    whole = MaskTable(spec, shape, terrain)
+    monkeypatch.setattr(visibility, "TABLE_BUDGET", 0)
+    per_pose = MaskTable(spec, shape, terrain)
+    for py in range(shape[0]):
+        for px in range(shape[1]):
+            for k, o in enumerate(ORIENTATIONS):
+                assert np.array_equal(per_pose.mask((px, py), o), whole.masks[py, px, k])
+
+
+def test_pose_cache_keeps_memory_bounded():
+    table = MaskTable("O3", (300, 300))  # one mask is 90 kB; 4 * 300**2 poses would be 32 GB
+
+    def run():
+        for y in range(0, 300, 3):
+            for x in range(0, 300, 15):
+                for o in ORIENTATIONS:
+                    table.mask((x, y), o)
+
+    tracemalloc.start()
+    try:
+        run()
+        held = tracemalloc.get_traced_memory()[0]
+    finally:
+        tracemalloc.stop()
+    assert held < 3 * visibility.POSE_CACHE_BUDGET  # 8000 poses queried, 720 MB if all kept
+    assert np.array_equal(table.mask((5, 5), E), direct_mask(View("O", 3), (5, 5), E, (300, 300)))
+
+
+def test_whole_table_of_a_large_board_is_refused_but_poses_work():
+    table = mask_table("D4", (200, 200))
+    with pytest.raises(ViewError, match=r"200x200.*6,400,000,000 bytes.*16,777,216"):
+        table.masks  # noqa: B018
+    assert np.array_equal(table.mask((0, 0), S), direct_mask(View("D", 4), (0, 0), S, (200, 200)))
+
+
+@pytest.mark.parametrize(
+    "spec, n",
+    [("full+los", 260), ("D150+los", 260), ("O200+los", 250), ("V400+los", 300)],
+)
+def test_line_of_sight_above_the_limit_is_refused(spec, n):
+    layout = big_kitchen(n)
+    with pytest.raises(ViewError, match=rf"{re.escape(spec)}.* {n}x{n} board.*16,777,216"):
+        mask_table(spec, layout.shape, layout.terrain)
+    with pytest.raises(ViewError, match=rf"{n}x{n}"):
+        overcooked_po.parallel_env(layout=layout, views=spec)
+    assert mask_table(spec.replace("+los", ""), layout.shape).mask((1, 1), S)[1, 1]
+
+
+BAD_POSES = [
+    ((-1, 0), E), ((200, 0), E), ((0, 200), E), ((1.5, 2), E), ((True, 0), E), ("ab", E),
+    (None, E), ((1, 2, 3), E), ((5, 5), (1, 1)), ((5, 5), (0, 0)), ((5, 5), "N"), ((5, 5), None),
+]
+
+
+@pytest.mark.parametrize("position, orientation", BAD_POSES)
+def test_bad_poses_on_a_large_board_are_refused_and_cache_nothing(position, orientation):
+    table = MaskTable("D4", (200, 200))
+    table.mask((3, 3), S)
+    before = dict(table._lookup)
+    with pytest.raises(ViewError, match=re.escape(repr(position if orientation in
+                                                      ORIENTATIONS else orientation))):
+        table.mask(position, orientation)
+    assert dict(table._lookup) == before
+
+
+def test_table_cache_is_bounded_and_rebuilds_what_it_dropped(monkeypatch):
+    monkeypatch.setattr(visibility._TABLES, "budget", 2 * 2**20)
+    shapes = [(20 + i, 20) for i in range(8)]  # about 0.7 MB each as whole tables
+    first = [mask_table("V3", s) for s in shapes]
+    assert visibility._TABLES.nbytes <= 2 * 2**20
+    again = mask_table("V3", shapes[0])
+    assert again is not first[0]
+    assert np.array_equal(again.masks, first[0].masks)
+    assert mask_table("V3", shapes[0]) is again
 
 
 if __name__ == "__main__":

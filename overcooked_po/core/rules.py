@@ -16,6 +16,7 @@ from .state import ORIENTATIONS, GameState, Obj, Player, Pos
 N, S, E, W, STAY, INTERACT = range(6)
 ACTION_NAMES = ("N", "S", "E", "W", "STAY", "INTERACT")
 N_ACTIONS = 6
+_new_tuple = tuple.__new__
 
 EVENT_KINDS = ("pickup", "drop", "potted", "cook_start", "ready", "plated", "delivered")
 
@@ -78,7 +79,13 @@ def step(
 
     The input state is left unchanged; an invalid joint action raises ``ActionError``.
     """
-    actions = check_joint_action(layout, joint_action)
+    return advance(layout, state, check_joint_action(layout, joint_action))
+
+
+def advance(
+    layout: Layout, state: GameState, actions: tuple[int, ...]
+) -> tuple[GameState, list[Event]]:
+    """:func:`step` for a joint action already checked by :func:`check_joint_action`."""
     players = list(state.players)
     objects = dict(state.objects)
     events: list[Event] = []
@@ -185,21 +192,21 @@ def _start_cooking(layout: Layout, soup: Obj) -> Obj:
 
 def _move(layout: Layout, players: list[Player], actions: tuple[int, ...]) -> None:
     moves = layout._moves
-    old = [p.position for p in players]
-    new = list(old)
-    turned = False
+    new = None
     for i, a in enumerate(actions):
         if a < 4:
+            if new is None:
+                old = [p.position for p in players]
+                new = old.copy()
             new[i] = moves[old[i], a]
-            turned = True
-    if not turned:
+    if new is None:
         return
     if new != old and _collides(old, new):
         new = old
     for i, a in enumerate(actions):
         if a < 4:
-            p = players[i]
-            players[i] = Player(new[i], ORIENTATIONS[a], p.held)
+            # tuple.__new__ builds the same Player without the NamedTuple's Python-level __new__
+            players[i] = _new_tuple(Player, (new[i], ORIENTATIONS[a], players[i].held))
 
 
 def _collides(old: list[Pos], new: list[Pos]) -> bool:
