@@ -84,6 +84,31 @@ def test_collisions(start, actions, expected):
     assert new.players[0].orientation == (EAST if actions[0] == E else WEST)
 
 
+# The corridor with a third player standing apart at (7, 1): teams of two take the engine's
+# unrolled two-player path, other teams the general one; both must move players alike.
+CORRIDOR3 = ["XoPXdXXXX", "X1  2S 3X", "XXXXXXXXX"]
+
+
+def test_two_player_moves_equal_the_general_rule():
+    two, three = corridor(), make_layout("corridor3", CORRIDOR3)
+    cells = [(x, 1) for x in range(1, 5)]
+    orientations = (NORTH, SOUTH, EAST, WEST)
+    cases = 0
+    for c0 in cells:
+        for c1 in cells:
+            if c0 == c1:
+                continue
+            for a0 in range(6):
+                for a1 in range(6):
+                    p0, p1 = Player(c0, orientations[a0 % 4]), Player(c1, orientations[a1 % 4])
+                    s2, _ = step(two, with_players(two, p0, p1), (a0, a1))
+                    s3, _ = step(three, with_players(three, p0, p1, Player((7, 1), WEST)),
+                                 (a0, a1, STAY))
+                    assert s3.players[:2] == s2.players, (c0, c1, a0, a1)
+                    cases += 1
+    assert cases == 12 * 36
+
+
 def _pot_layout(auto_cook: bool) -> Layout:
     # Player 1 at (2,1) faces the pot at (2,0); onions come from the dispenser at (1,0).
     return make_layout("pots", ["XOPDX", "X12 S", "XXXXX"], auto_cook=auto_cook, cook_time=3)

@@ -564,11 +564,12 @@ def transition(
         )
     sparse = [0.0] * n
     shaped = [0.0] * n
-    for e in events:  # rewards_by_agent, inline
-        i = e.agent
-        if i is not None:
-            sparse[i] += e.sparse
-            shaped[i] += e.shaped
+    if events:
+        for e in events:  # rewards_by_agent, inline
+            i = e.agent
+            if i is not None:
+                sparse[i] += e.sparse
+                shaped[i] += e.shaped
     info = {"sparse_reward_by_agent": sparse, "shaped_reward_by_agent": shaped, "events": events}
     if native:
         return next_state, info

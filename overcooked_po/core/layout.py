@@ -170,13 +170,16 @@ class Layout:
             times[r] = self._recipe_time(r)
         s(self, "_values", values)
         s(self, "_times", times)
-        # Engine tables: destination of each move (blocked moves stay), the faced cell.
+        # Engine tables: from a floor cell, the destination of each move N/S/E/W (a blocked
+        # move stays), and the cell faced in each orientation.
         moves, faced = {}, {}
         for pos in self.floor:
-            for a, d in enumerate(ORIENTATIONS):
+            dests = []
+            for d in ORIENTATIONS:
                 dest = (pos[0] + d[0], pos[1] + d[1])
-                moves[pos, a] = dest if dest in self.floor else pos
+                dests.append(dest if dest in self.floor else pos)
                 faced[pos, d] = dest
+            moves[pos] = tuple(dests)
         s(self, "_moves", moves)
         s(self, "_faced", faced)
         key = tuple(_hashable(checked[f]) for f in self.__dataclass_fields__)

@@ -42,6 +42,12 @@ class Event(NamedTuple):
 
 def check_joint_action(layout: Layout, joint_action: Sequence[int]) -> tuple[int, ...]:
     """Validate a joint action (one index 0..5 per player) and return it as a tuple of ints."""
+    if joint_action.__class__ is tuple and len(joint_action) == layout.n_players:
+        for a in joint_action:  # the common case: a tuple of plain ints in range
+            if a.__class__ is not int or not 0 <= a < N_ACTIONS:
+                break
+        else:
+            return joint_action
     try:
         n = len(joint_action)
     except TypeError:
@@ -94,7 +100,7 @@ def advance(
         next_id = _interact(layout, state, players, objects, actions, events, next_id)
     _move(layout, players, actions)
     _cook(layout, objects, events)
-    return GameState(tuple(players), objects, state.timestep + 1, next_id), events
+    return GameState._of(tuple(players), objects, state.timestep + 1, next_id), events
 
 
 def _interact(layout, state, players, objects, actions, events, next_id):
@@ -191,14 +197,31 @@ def _start_cooking(layout: Layout, soup: Obj) -> Obj:
 
 
 def _move(layout: Layout, players: list[Player], actions: tuple[int, ...]) -> None:
+    """Apply the moves N/S/E/W: a move turns the player; it also moves it unless the cell is
+    blocked or two players would end in one cell or swap cells (then nobody moves)."""
     moves = layout._moves
+    if len(actions) == 2:  # the usual team, unrolled: the engine's hottest loop
+        a0, a1 = actions
+        if a0 > 3 and a1 > 3:
+            return
+        p0, p1 = players
+        o0, o1 = p0.position, p1.position
+        n0 = moves[o0][a0] if a0 < 4 else o0
+        n1 = moves[o1][a1] if a1 < 4 else o1
+        if n0 == n1 or (n0 == o1 and n1 == o0):
+            n0, n1 = o0, o1
+        if a0 < 4:
+            players[0] = _new_tuple(Player, (n0, ORIENTATIONS[a0], p0.held))
+        if a1 < 4:
+            players[1] = _new_tuple(Player, (n1, ORIENTATIONS[a1], p1.held))
+        return
     new = None
     for i, a in enumerate(actions):
         if a < 4:
             if new is None:
                 old = [p.position for p in players]
                 new = old.copy()
-            new[i] = moves[old[i], a]
+            new[i] = moves[old[i]][a]
     if new is None:
         return
     if new != old and _collides(old, new):
@@ -222,7 +245,7 @@ def _collides(old: list[Pos], new: list[Pos]) -> bool:
 def _cook(layout: Layout, objects: dict[Pos, Obj], events: list[Event]) -> None:
     for pos in layout.pot_positions:
         soup = objects.get(pos)
-        if soup is None or soup.kind != "soup":
+        if soup is None:
             continue
         if soup.cooking_tick < 0:
             if not (layout.auto_cook and len(soup.ingredients) == layout.max_ingredients):

@@ -85,9 +85,21 @@ class GameState:
             next_id = max(ids, default=-1) + 1
         self.next_id = next_id
 
+    @classmethod
+    def _of(
+        cls, players: tuple[Player, ...], objects: dict[Pos, Obj], timestep: int, next_id: int
+    ) -> GameState:
+        """A state from parts already in their final form (the engine's fast path)."""
+        state = object.__new__(cls)
+        state.players = players
+        state.objects = objects
+        state.timestep = timestep
+        state.next_id = next_id
+        return state
+
     def copy(self) -> GameState:
         """A cheap independent copy (objects are immutable, so they are shared)."""
-        return GameState(self.players, dict(self.objects), self.timestep, self.next_id)
+        return GameState._of(self.players, dict(self.objects), self.timestep, self.next_id)
 
     def all_objects(self) -> Iterator[tuple[Pos, Obj, int | None]]:
         """Yield ``(position, object, holder)`` for every object; holder is an agent index."""

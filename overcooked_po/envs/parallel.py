@@ -16,7 +16,6 @@ from pettingzoo import ParallelEnv
 from ..core.checks import check_state
 from ..core.errors import (
     ActionError,
-    LayoutError,
     ObservationError,
     OvercookedPOError,
     SeedError,
@@ -129,11 +128,7 @@ class OvercookedPOParallelEnv(ParallelEnv):
     ) -> None:
         base = load(layout)
         if horizon is not None:
-            if isinstance(horizon, bool) or not isinstance(horizon, (int, np.integer)) or (
-                horizon < 1
-            ):
-                raise LayoutError(f"horizon {horizon!r} must be a whole number of ticks >= 1")
-            base = base.replace(horizon=int(horizon))
+            base = base.replace(horizon=horizon)  # checked like every layout setting
         self.layout: Layout = base
         self.horizon: int = base.horizon
         if obs_type not in OBS_TYPES:
