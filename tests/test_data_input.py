@@ -241,7 +241,7 @@ BAD = [
     ("sa-answer", "sa", edit(306, setitem("answer", "Maybe")), 306,
      "answer 'Maybe' is not one of the options"),
     ("sa-options", "sa", edit(306, setitem("options", ["Yes", "No"])), 306,
-     "must be different options of 'ingredient_available'"),
+     "must be different options of '[a-z_]+'"),
     ("sa-options-twice", "sa", edit(306, lambda r: r["options"].append(r["options"][0])), 306,
      "must be different options"),
     ("sa-no-options", "sa", edit(306, lambda r: r.update(options=[], answer=None)), 306,

@@ -93,7 +93,8 @@ def test_prompt_states_the_game_the_belief_and_the_question() -> None:
     assert "- A0 (your teammate) at (2, 1), facing north (up), holding a dish" in text
     assert "- A1 (you) at (1, 3), facing west (left), holding a tomato" in text
     assert "onion at (2, 0)" not in text  # consumed objects are gone
-    assert "You are A1.\nQuestion: What is the leftmost pot's status?\nOptions:\n" in text
+    assert ("You are A1.\nQuestion: What is the leftmost pot's status? Make your best guess."
+            "\nOptions:\n") in text
     for option in POT_STATUS.options:
         assert f"\n- {option}\n" in text
     system, user = build_prompt(golden_belief(), POT_STATUS)

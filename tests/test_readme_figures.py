@@ -133,11 +133,12 @@ def test_readme_counts_questions_as_the_study_asks_them(study):
         assert lines_tokens == round(lines / 4, -1) and js_tokens == round(js / 4, -1), qid
         assert lines < js, qid
     total = sum(per_question.values()) * views
-    match = re.search(r"The sweep asks ([\d,]+) questions \((\d+) rounds x (\d+) questions x "
+    match = re.search(r"The sweep asks ([\d,]+) questions \((\d+) rounds x ([\d.]+) questions x "
                       r"(\d+) views\)", " ".join(_readme_section().split()))
     assert match, "the README's sentence on the sweep's questions"
-    assert [int(g.replace(",", "")) for g in match.groups()] == [
-        total, len(study), total // (len(study) * views), views]
+    asked, rounds, per_round, n_views = match.groups()
+    assert (int(asked.replace(",", "")), int(rounds), int(n_views)) == (total, len(study), views)
+    assert float(per_round) == pytest.approx(total / (len(study) * views), abs=0.05)
     assert sum(r[0] for r in rows.values()) == total
 
 

@@ -12,6 +12,7 @@ from hypothesis import strategies as st
 from overcooked_po.belief.belief import Belief, BelievedAgent, BelievedObject
 from overcooked_po.core import QuestionError, StateError, deliverable_soups, make_layout
 from overcooked_po.core.state import GameState, Obj, Player
+from overcooked_po.data import EpisodeWriter, read_episode
 from overcooked_po.layouts import load
 from overcooked_po.sa import (
     ALL_QUERIES,
@@ -35,7 +36,9 @@ from overcooked_po.sa import (
     score_response,
 )
 from overcooked_po.sa.answers import agent_location_option, ingredient_location_option
+from overcooked_po.sa.questions import canonical_option, query_from_text
 from overcooked_po.sa.regions import H_BANDS, V_BANDS, column_band, row_band
+from overcooked_po.sa.schedule import CATEGORIES
 
 N, S = (0, -1), (0, 1)
 RSMM3 = load("RSMM3")
@@ -128,25 +131,43 @@ RULES_OPTIONS = {
     "pot_fullness": ["Empty", "1-2 ingredients", "3 ingredients (full/cooking)", "No idea"],
     "pot_status": ["Finished cooking", "Cooking", "1-2 ingredients", "Empty", "No idea"],
     "agent_activity": ["Getting ingredient for pot", "Getting dish for soup",
-                       "Bringing soup to station", "Idling - all soups complete", "No idea"],
+                       "Bringing soup to station", "Idling, all soups complete", "No idea"],
     "soups_remaining": ["No soups", "1-2 soups", "3-4 soups", "5+ soups", "No idea"],
 }
+# Copied from insitu-questions.js of gt-cec/tmm-hai (commit e5813c7), markup removed.
 RULES_TEXTS = {
-    ("ingredient_location", "onion"): "Where is the nearest available Onion?",
-    ("ingredient_location", "tomato"): "Where is the nearest available Tomato?",
-    ("ingredient_available", "onion"): "Is there at least one available Onion?",
-    ("ingredient_available", "tomato"): "Is there at least one available Tomato?",
-    ("agent_location", "teammate"): "Where is your TEAMMATE?",
+    ("ingredient_location", "onion"):
+        "Where is the nearest available Onion? Make your best guess.",
+    ("ingredient_location", "tomato"):
+        "Where is the nearest available Tomato? Make your best guess.",
+    ("ingredient_available", "onion"):
+        "Is there at least one available Onion? Make your best guess.",
+    ("ingredient_available", "tomato"):
+        "Is there at least one available Tomato? Make your best guess.",
+    ("agent_location", "teammate"): "Where is your TEAMMATE? Make your best guess.",
     ("agent_location", "you"): "Where are YOU?",
-    ("pot_fullness", "leftmost"): "How full is the leftmost pot?",
-    ("pot_fullness", "rightmost"): "How full is the rightmost pot?",
-    ("pot_status", "leftmost"): "What is the leftmost pot's status?",
-    ("pot_status", "rightmost"): "What is the rightmost pot's status?",
-    ("agent_activity", "teammate"): "What is your TEAMMATE doing now?",
+    ("pot_fullness", "leftmost"): "How full is the leftmost pot? Make your best guess.",
+    ("pot_fullness", "rightmost"): "How full is the rightmost pot? Make your best guess.",
+    ("pot_status", "leftmost"): "What is the leftmost pot's status? Make your best guess.",
+    ("pot_status", "rightmost"): "What is the rightmost pot's status? Make your best guess.",
+    ("agent_activity", "teammate"): "What is your TEAMMATE doing now? Make your best guess.",
     ("agent_activity", "you"): "What are YOU doing now?",
     ("soups_remaining", None): (
-        "How many more soups can be made/delivered, including soups in progress?"
+        "How many more soups can be made/delivered, including soups in-progress? Make your "
+        "best guess."
     ),
+}
+# The page's markup of the highlighted words, from the same file.
+RULES_HTML = {
+    ("ingredient_location", "onion"):
+        "Where is the nearest available <b style='color:goldenrod'>Onion</b>? Make your best "
+        "guess.",
+    ("agent_location", "you"): "Where are <b style='color:#009966'>YOU</b>?",
+    ("agent_activity", "teammate"):
+        "What is your <b style='color:blue'>TEAMMATE</b> doing now? Make your best guess.",
+    ("ingredient_available", "tomato"):
+        "Is there at least one available <b style='color:red'>Tomato</b>? Make your best guess.",
+    ("pot_status", "leftmost"): "What is the leftmost pot's status? Make your best guess.",
 }
 
 
@@ -168,6 +189,29 @@ def test_every_text_and_option_is_the_studys(key):
         expected = [o for o in expected if o != "No idea"]  # only the teammate gets "No idea"
     assert list(q.options) == expected
     assert q.level == get_question(key[0]).level
+    assert query_from_text(q.text) == q == query_from_text(q.html)
+
+
+@pytest.mark.parametrize("key", list(RULES_HTML))
+def test_the_html_is_the_pages_and_reads_back(key):
+    assert Query(*key).html == RULES_HTML[key]
+    assert query_from_text(RULES_HTML[key].upper()) == Query(*key)
+
+
+def test_an_option_of_an_earlier_bank_reads_as_todays(tmp_path):
+    assert canonical_option("Idling - all soups complete") == "Idling, all soups complete"
+    assert canonical_option("Cooking") == "Cooking"
+    q = Query("agent_activity", "you")
+    path = tmp_path / "old.jsonl"
+    with EpisodeWriter(path, RSMM3, RSMM3.initial_state(), participant="P1") as w:
+        w.sa(0, q.question_id, q.variant, q.options, "Idling, all soups complete", 2.0, 1)
+    path.write_text(path.read_text().replace("Idling, all soups complete",
+                                             "Idling - all soups complete"))
+    assert "Idling - all soups complete" in path.read_text()  # as an earlier version wrote it
+    (rec,) = read_episode(path).sa
+    assert rec.options == q.options and rec.answer == "Idling, all soups complete"
+    with pytest.raises(QuestionError, match="not a question of the bank"):
+        query_from_text("What will YOU be doing ~10 seconds from now?")
 
 
 def test_question_lookup_errors_name_the_valid_choices():
@@ -330,7 +374,7 @@ def test_activity_from_hands_and_world():
     for kind in ("onion", "tomato"):
         for o in list(b.loose(kind)):
             o.exists = False
-    assert activity(b, 1) == "Idling - all soups complete"
+    assert activity(b, 1) == "Idling, all soups complete"
 
 
 def test_pot_questions_pick_the_leftmost_and_rightmost_pots():
@@ -589,14 +633,53 @@ def test_pauses_every_30_seconds_of_play():
     assert [sched.queries_at(t) for t in (0, 299, 930, 1200)] == [[], [], [], []]
 
 
+CATEGORY_OF = {"ingredient_location": "ingredient", "ingredient_available": "ingredient",
+               "agent_location": "agent_location", "pot_fullness": "pot",
+               "pot_status": "pot", "agent_activity": "agent_activity",
+               "soups_remaining": "soups_remaining"}
+
+
 @pytest.mark.parametrize("seed", range(20))
 def test_categories_are_drawn_without_replacement_then_refilled(seed):
-    sched = Schedule(seed=seed)  # unbounded: 7 pauses of 2 use the bank twice
-    pauses = [qs for _, (_, qs) in zip(range(7), sched, strict=False)]
-    ids = [q.question_id for qs in pauses for q in qs]
-    assert sorted(ids[:7]) == sorted(QUESTION_IDS)
-    assert sorted(ids[7:]) == sorted(QUESTION_IDS)
-    assert all(qs[0].question_id != qs[1].question_id for qs in pauses)
+    sched = Schedule(seed=seed)  # unbounded: 5 pauses of 2 use the five categories twice
+    pauses = [qs for _, (_, qs) in zip(range(5), sched, strict=False)]
+    drawn = [CATEGORY_OF[q.question_id] for qs in pauses for q in reversed(qs)]
+    assert sorted(drawn[:5]) == sorted(CATEGORIES)
+    assert sorted(drawn[5:]) == sorted(CATEGORIES)
+    assert drawn[0] != drawn[1] and drawn[2] != drawn[3]
+
+
+def test_the_draw_is_the_study_pages(monkeypatch):
+    """Category, then sub-type and variant, in the page's order, one uniform draw each; the
+    page asked the questions of a pause last drawn first."""
+    draws = iter([
+        4, 0,  # pause 1, draw 1: category 4 of 5 (soups); the soups sub-type list of one
+        0, 1, 0,  # draw 2: category 0 of 4 left (ingredient): Tomato, nearest
+        1, 1, 1,  # pause 2: category 1 of 3 left (pot): rightmost, status
+        0, 0,  # category 0 of 2 left (agent_location): teammate
+        0, 1,  # pause 3: the last category (agent_activity): teammate
+        2, 0, 0,  # all asked: refilled, category 2 of 5 (pot): leftmost, fullness
+    ])
+
+    class Scripted:
+        def integers(self, n):
+            return next(draws)
+
+    sched = Schedule(seed=0, play_ticks=930)
+    monkeypatch.setattr(sched, "_rng", Scripted())
+    assert list(sched) == [
+        (300, [Query("ingredient_location", "tomato"), Query("soups_remaining")]),
+        (600, [Query("agent_location", "teammate"), Query("pot_status", "rightmost")]),
+        (900, [Query("pot_fullness", "leftmost"), Query("agent_activity", "teammate")]),
+    ]
+
+
+def test_a_refill_in_a_pause_can_draw_its_category_again():
+    repeats = 0
+    for seed in range(200):
+        _, _, (_, third) = Schedule(seed=seed, play_ticks=930)
+        repeats += CATEGORY_OF[third[0].question_id] == CATEGORY_OF[third[1].question_id]
+    assert 20 <= repeats <= 60  # one in five rounds, as on the page
 
 
 def test_schedule_is_deterministic_per_seed_and_order_of_asking():
@@ -621,8 +704,8 @@ def test_schedule_is_deterministic_per_seed_and_order_of_asking():
 
 
 def test_schedule_errors():
-    with pytest.raises(QuestionError, match="1..7"):
-        Schedule(n_questions=8)
+    with pytest.raises(QuestionError, match="1..5"):
+        Schedule(n_questions=6)
     with pytest.raises(ValueError, match="whole number of ticks"):
         Schedule(fps=10, every_s=0.05)
     with pytest.raises(ValueError, match="no last pause"):
@@ -633,5 +716,5 @@ def test_answers_at_scheduled_ticks_cover_the_bank():
     sched = Schedule.for_layout(RSMM3, seed=3)
     b = mid_game()
     asked = [answer(q, b) for _, qs in sched for q in qs]
-    assert len(asked) == 6 and len({a.question_id for a in asked}) == 6
+    assert len(asked) == 6 and len({CATEGORY_OF[a.question_id] for a in asked}) >= 5
     assert all(a.option in Query(a.question_id, a.variant).options for a in asked)

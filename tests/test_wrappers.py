@@ -150,7 +150,9 @@ def test_sa_queries_at_the_study_pauses():
                 assert (a.question_id, a.variant) == (q["id"], q["variant"])
                 assert a.option in q["options"]
                 assert a == answer((q["id"], q["variant"]), beliefs[name], 1)
-    assert len(set(ids)) == 6  # 7 categories without replacement: no repeat in the round
+    # the study's five categories without replacement, then a refill for the sixth question
+    category = {"ingredient_available": "ingredient_location", "pot_status": "pot_fullness"}
+    assert len({category.get(i, i) for i in ids}) == 5
 
 
 def test_same_seed_same_questions():

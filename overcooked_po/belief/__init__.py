@@ -5,8 +5,8 @@
     chain.update(next_state)            # after every tick
     chain.robot.scene_graph()           # a networkx.DiGraph of the robot's belief
 
-Trackers (``make_tracker("paper-lp" | "lp")``) see only symbolic observations; the chain is
-the one place that observes the world.
+Trackers (``make_tracker("paper-lp" | "lp" | "tmm-hai")``) see only symbolic observations;
+the chain is the one place that observes the world.
 """
 
 from .belief import COOK_STATES, Belief, BelievedAgent, BelievedObject
@@ -19,10 +19,12 @@ from .metrics import (
     correspondence,
     sa_agreement,
 )
+from .tmm_hai import DEFECT_NAMES, TmmHaiChain, TmmHaiDefects, TmmHaiSpec, TmmHaiTracker
 from .trackers import GOALS, LP, PaperLP, Tracker, cook_state, make_tracker, tracker_names
 
 __all__ = [
-    "COOK_STATES", "FALSE_BELIEF_KINDS", "GOALS", "LP", "Belief", "BeliefAccuracy",
-    "BeliefChain", "BelievedAgent", "BelievedObject", "EpisodeAccuracy", "PaperLP", "Tracker",
+    "COOK_STATES", "DEFECT_NAMES", "FALSE_BELIEF_KINDS", "GOALS", "LP", "Belief", "BeliefAccuracy",
+    "BeliefChain", "BelievedAgent", "BelievedObject", "EpisodeAccuracy", "PaperLP",
+    "TmmHaiChain", "TmmHaiDefects", "TmmHaiSpec", "TmmHaiTracker", "Tracker",
     "compare", "cook_state", "correspondence", "make_tracker", "sa_agreement", "tracker_names",
 ]

@@ -8,7 +8,12 @@
 
 At reset the robot and pred trackers each start from an independent copy of the true initial
 belief (participants see a preview of the kitchen). **(fix)** The authors' software shared one
-object between them.
+object between them; ``shared_belief=True`` with ``tracker="tmm-hai"`` reproduces that.
+
+``tracker="tmm-hai"`` runs the study software's three models
+(:class:`~overcooked_po.belief.tmm_hai.TmmHaiChain`, RULES.md section 10): ``robot`` is fed
+``true``'s belief and ``pred`` the robot's, with their object ids, under the study's own view
+test; ``defects`` switches each of its defects.
 """
 
 from __future__ import annotations
@@ -27,6 +32,7 @@ from ..visibility import (
     observer_mask,
 )
 from .belief import Belief
+from .tmm_hai import TmmHaiChain, TmmHaiDefects, as_defects
 from .trackers import Tracker, make_tracker
 
 __all__ = ["BeliefChain"]
@@ -37,8 +43,11 @@ _FULL = View.parse("full")
 class BeliefChain:
     """``true``, ``robot`` and ``pred`` beliefs of one episode, driven by the true GameState.
 
-    ``tracker`` is a tracker name ("lp", "paper-lp") or a factory ``f(layout) -> Tracker``
-    called three times. ``robot`` / ``user`` are agent indices. Call ``reset(state)`` at the
+    ``tracker`` is a tracker name ("lp", "paper-lp", "tmm-hai") or a factory
+    ``f(layout) -> Tracker`` called three times. ``shared_belief`` and ``defects`` (a
+    :class:`~overcooked_po.belief.tmm_hai.TmmHaiDefects` or a mapping of defect names) apply to
+    ``tracker="tmm-hai"`` only; with ``shared_belief=True`` ``robot`` and ``pred`` are one
+    Belief object. ``robot`` / ``user`` are agent indices. Call ``reset(state)`` at the
     start of an episode and ``update(state)`` after every tick; the three beliefs are updated
     in place (``belief.copy()`` for a snapshot). The last observations are kept as
     ``true_observation``, ``robot_observation`` and ``pred_observation``.
@@ -52,6 +61,8 @@ class BeliefChain:
         tracker: str | Callable[[Layout], Tracker] = "lp",
         robot: int = 0,
         user: int = 1,
+        shared_belief: bool = False,
+        defects: TmmHaiDefects | dict[str, bool] | None = None,
     ) -> None:
         if isinstance(layout, str):
             from ..layouts import load
@@ -72,10 +83,22 @@ class BeliefChain:
         self.robot_index = robot
         self.user_index = user
         self.tracker = tracker
+        self._tmm: TmmHaiChain | None = None
+        if tracker == "tmm-hai":
+            self.defects = as_defects(defects, True if shared_belief else None)
+            self._tmm = TmmHaiChain(layout, self.robot_view, self.user_view, self.defects,
+                                    robot, user)
+        elif shared_belief is not False or defects is not None:
+            from ..core.errors import ObservationError
+
+            raise ObservationError(
+                f"shared_belief={shared_belief!r} / defects={defects!r} apply only to "
+                f"tracker='tmm-hai', not to tracker={tracker!r}"
+            )
         make = (lambda: make_tracker(tracker, layout)) if isinstance(tracker, str) else (
             lambda: tracker(layout)
         )
-        self._trackers = (make(), make(), make())
+        self._trackers = () if self._tmm is not None else (make(), make(), make())
         self.true: Belief | None = None
         self.robot: Belief | None = None
         self.pred: Belief | None = None
@@ -85,6 +108,8 @@ class BeliefChain:
 
     def reset(self, state: GameState) -> BeliefChain:
         """Start an episode at ``state``: every belief is an independent copy of the truth."""
+        if self._tmm is not None:
+            return self._tmm_step(state, first=True)
         true_t, robot_t, pred_t = self._trackers
         self._observe(state)
         self.true = true_t.reset(self.true_observation)
@@ -95,12 +120,24 @@ class BeliefChain:
 
     def update(self, state: GameState) -> BeliefChain:
         """Fold in the world after one tick: ``true``, then ``robot``, then ``pred``."""
+        if self._tmm is not None:
+            return self._tmm_step(state, first=False)
         true_t, robot_t, pred_t = self._trackers
         self._observe(state)
         true_t.update(self.true_observation)
         robot_t.update(self.robot_observation)
         self.pred_observation = self._render()
         pred_t.update(self.pred_observation)
+        return self
+
+    def _tmm_step(self, state: GameState, first: bool) -> BeliefChain:
+        self._observe(state)
+        tmm = self._tmm
+        if first:
+            tmm.reset(self.true_observation)
+        else:
+            tmm.update(self.true_observation)
+        self.true, self.robot, self.pred = tmm.true, tmm.robot, tmm.pred
         return self
 
     def _observe(self, state: GameState) -> None:

@@ -611,13 +611,24 @@ def _builtin_layout(obs: Observation) -> Layout:
 _REGISTRY: dict[str, Callable[..., Tracker]] = {"paper-lp": PaperLP, "lp": LP}
 
 
+def _tmm_hai(layout: Layout | None = None) -> Tracker:
+    from .tmm_hai import TmmHaiTracker
+
+    return TmmHaiTracker(layout)
+
+
+_REGISTRY["tmm-hai"] = _tmm_hai
+
+
 def tracker_names() -> tuple[str, ...]:
     """The registered tracker names."""
     return tuple(_REGISTRY)
 
 
 def make_tracker(name: str | Tracker, layout: Layout | None = None) -> Tracker:
-    """A new tracker by name ("paper-lp" or "lp"); a Tracker instance is returned as is.
+    """A new tracker by name ("paper-lp", "lp" or "tmm-hai", the study software's model alone;
+    its three-model chain is ``BeliefChain(..., tracker="tmm-hai")``); a Tracker instance is
+    returned as is.
 
     Raises RegistryError listing the known names for an unknown name.
     """

@@ -15,7 +15,9 @@ Records, one JSON object per line (``"type"`` says which), in this order:
 ``tick``
     Tick ``t`` (0, 1, 2, ...): the joint ``actions`` applied to the state after ``t`` ticks (one
     index 0..5 per agent, in agent order) and the tick's ``events``, each
-    ``[kind, agent, object_id, [x, y], other_id, sparse, shaped]``.
+    ``[kind, agent, object_id, [x, y], other_id, sparse, shaped]``. ``actions`` is null where
+    they are not known (e.g. a study software's log that records states only); a state record
+    at ``t + 1`` must then follow, and the tick is not replayed (its events are not checked).
 ``sa``
     A situation-awareness answer given at tick ``t`` (after ``t`` ticks): ``question`` id,
     ``variant``, ``options``, the ``answer`` (one of the options, or null), ``response_time_s``
@@ -31,7 +33,9 @@ for a float, no key twice in one object, no blank line), keys and types of every
 order (no tick repeated or skipped), snapshots that fit the layout
 (:func:`overcooked_po.core.checks.check_state`: cells, unique object ids), actions 0..5,
 events on the board, finite rewards, scores and response times, and SA records asked from the
-question bank (:data:`overcooked_po.sa.QUESTIONS`) with options of that question and variant,
+question bank (:data:`overcooked_po.sa.QUESTIONS`) with options of that question and variant
+(an option named as an earlier bank did is read as today's,
+:data:`overcooked_po.sa.questions.LEGACY_OPTIONS`),
 an answer among them, and no second answer to the same question and variant by the same
 respondent at the same tick. A line holds at most :data:`MAX_LINE_BYTES` bytes and a file
 (after gzip decompression) at most :data:`MAX_FILE_BYTES`; reading stops at either limit.
@@ -297,21 +301,24 @@ class EpisodeWriter:
             raise DataError("the episode file is closed", self.path)
         self._file.write(data)
 
-    def tick(self, actions: Sequence[int], events: Sequence[Event], state: GameState) -> None:
-        """Record one tick: the joint action, its events, and the state after it."""
+    def tick(self, actions: Sequence[int] | None, events: Sequence[Event],
+             state: GameState) -> None:
+        """Record one tick: the joint action (None: not known; the state after it is then
+        stored), its events, and the state after it."""
         if self.ended:
             raise DataError(f"tick after the end record (t={self.t})", self.path)
         record = {
             "type": "tick",
             "t": self.t,
-            "actions": list(check_joint_action(self.layout, actions)),
+            "actions": None if actions is None else list(check_joint_action(self.layout,
+                                                                            actions)),
             "events": [event_to_json(e) for e in events],
         }
         self._write(_dumps(record, "tick"))
         self.score += sum(e.sparse for e in events)
         self.t += 1
         self._last_state = state
-        if self.t - self._last_snapshot >= self.snapshot_every:
+        if actions is None or self.t - self._last_snapshot >= self.snapshot_every:
             self._write(self._state_line(state))
             self._last_snapshot = self.t
             self._file.flush()
@@ -432,7 +439,8 @@ class Episode:
     """One recorded participant-round, as read by :func:`read_episode`.
 
     ``layout``: rebuilt from the header (or the one given to :func:`read_episode`);
-    ``actions``: int8 array ``(ticks, agents)``; ``events[t]``: the events of tick ``t``;
+    ``actions``: int8 array ``(ticks, agents)``, -1 in the rows of ticks whose actions are not
+    known (:attr:`unknown_ticks`); ``events[t]``: the events of tick ``t``;
     ``state_dicts[t]`` / ``states[t]``: the stored snapshot after ``t`` ticks, as stored and
     as a checked state; ``sa``: the SA answers in file order; ``end``: the end record (None
     when the file is truncated); ``truncated``: whether the file was cut off (no end record, a
@@ -471,6 +479,11 @@ class Episode:
         return len(self.actions)
 
     @property
+    def unknown_ticks(self) -> list[int]:
+        """The ticks whose actions are not known (the state after each is stored)."""
+        return np.flatnonzero(self.actions[:, 0] < 0).tolist() if len(self.actions) else []
+
+    @property
     def score(self) -> float:
         """The end record's score, or the recorded sparse rewards of a truncated file."""
         if self.end is not None:
@@ -490,6 +503,8 @@ class Episode:
         return state
 
     def _step(self, t: int, state: GameState, actions: list[int]) -> tuple[GameState, list]:
+        if actions[0] < 0:  # not known: the stored state after the tick
+            return self.states[t + 1].copy(), self.events[t]
         try:
             return step(self.layout, state, actions)
         except OvercookedPOError as e:
@@ -512,7 +527,10 @@ class Episode:
         problems = []
         file = str(self.path)
         score = 0
+        unknown = set(self.unknown_ticks)
         for t, state, events in self.replay():
+            if t - 1 in unknown:  # the stored state, nothing to compare
+                continue
             if t > 0:
                 score += sum(e.sparse for e in events)
                 if events != self.events[t - 1]:
@@ -525,7 +543,7 @@ class Episode:
                 problems.append(Problem(
                     file, self._lines.get(("state", t)),
                     f"state at t={t} differs from the replay: {_difference(stored, state)}"))
-        if self.end is not None and abs(self.end["score"] - score) > 1e-9:
+        if self.end is not None and not unknown and abs(self.end["score"] - score) > 1e-9:
             problems.append(Problem(file, self._lines.get(("end", 0)),
                                     f"end score {self.end['score']} differs from the "
                                     f"replayed sparse reward {score}"))
@@ -865,9 +883,12 @@ def _check_tick(rec: dict[str, Any], ctx: _Context) -> str | None:
     if message:
         return message
     actions = rec["actions"]
-    if type(actions) is not list or not all(_is_index(a, N_ACTIONS) for a in actions):
-        return f"tick {t}: actions {_short(actions)} must be a list of action indices 0..5"
-    if len(actions) != ctx.n_agents:
+    if actions is None:
+        pass  # not known
+    elif type(actions) is not list or not all(_is_index(a, N_ACTIONS) for a in actions):
+        return (f"tick {t}: actions {_short(actions)} must be a list of action indices 0..5, "
+                "or null when not known")
+    elif len(actions) != ctx.n_agents:
         return f"tick {t}: {len(actions)} actions, expected {ctx.n_agents} (one per agent)"
     events = rec["events"]
     if type(events) is not list:
@@ -1027,6 +1048,17 @@ def _check_sa(rec: dict[str, Any], n_agents: int) -> str | None:
     return None
 
 
+def _rename_legacy_options(rec: dict[str, Any]) -> dict[str, Any]:
+    """The SA record with option names of an earlier question bank renamed (in place)."""
+    from ..sa.questions import canonical_option
+
+    if type(rec.get("options")) is list:
+        rec["options"] = [canonical_option(o) if type(o) is str else o for o in rec["options"]]
+    if type(rec.get("answer")) is str:
+        rec["answer"] = canonical_option(rec["answer"])
+    return rec
+
+
 def _sa_identity(rec: Mapping[str, Any]) -> tuple[int, str, str | None, int]:
     """What makes two SA records the same question asked twice: the tick, the question and
     variant, and the respondent."""
@@ -1051,7 +1083,7 @@ def _check_end(rec: dict[str, Any], ctx: _Context) -> str | None:
 _BODY_CHECKS: dict[str, Callable[[dict[str, Any], _Context], str | None]] = {
     "tick": _check_tick,
     "state": _check_state,
-    "sa": lambda rec, ctx: _check_sa(rec, ctx.n_agents),
+    "sa": lambda rec, ctx: _check_sa(_rename_legacy_options(rec), ctx.n_agents),
     "end": _check_end,
 }
 
@@ -1139,6 +1171,7 @@ def _read_records(path: Path, lines: Iterator[tuple[int, bytes, bool]], source: 
     sa_lines: dict[tuple[int, str, str | None, int], int] = {}
     end = None
     where: dict[tuple[str, int], int] = {}
+    unknown: list[tuple[int, int]] = []  # (tick, line) of ticks whose actions are not known
     n = 0  # the tick the next tick record should have
     last_snapshot = 0
     resync = False
@@ -1212,7 +1245,9 @@ def _read_records(path: Path, lines: Iterator[tuple[int, bytes, bool]], source: 
                                f"{t} (snapshot_every={header['snapshot_every']})", "warning")
                 last_snapshot = t
             n = t + 1
-            actions.append(rec["actions"])
+            if rec["actions"] is None:
+                unknown.append((t, lineno))
+            actions.append(rec["actions"] or [-1] * ctx.n_agents)
             events.append([event_from_json(e) for e in rec["events"]] if rec["events"] else [])
             where["tick", t] = lineno
         elif kind == "state":
@@ -1256,6 +1291,16 @@ def _read_records(path: Path, lines: Iterator[tuple[int, bytes, bool]], source: 
         report(None, f"no end record: the episode stops after {len(actions)} ticks "
                      "(file truncated)", "warning")
         truncated = True
+    for t, lineno in unknown:
+        if t + 1 not in state_dicts and t + 1 < len(actions):
+            report(lineno, f"tick {t}: its actions are not known (null), but no state record "
+                           f"at t={t + 1} follows it")
+        elif t + 1 not in state_dicts:
+            report(lineno, f"tick {t}: its actions are not known (null) and the file ends "
+                           "before the state after it (file truncated)", "warning")
+            truncated = True
+            del actions[t:], events[t:]
+            break
     states = {}
     for t, d in state_dicts.items():
         try:

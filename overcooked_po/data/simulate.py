@@ -140,7 +140,11 @@ def _play_round(task: dict[str, Any]) -> str:
                      enumerate((robot_view, params.view))]
             if schedule.is_pause(t):
                 human.perceive(infos[1])
+                asked = set()
                 for q in schedule.queries_at(t):
+                    if q in asked:  # the study's draw can repeat a question within a pause
+                        continue
+                    asked.add(q)
                     option, seconds = human.answer_question(q, respondent=1)
                     writer.sa(t, q.question_id, q.variant, q.options, option, seconds, 1)
             robot_obs = encoder.encode(infos[0]["symbolic"], 0)

@@ -150,7 +150,9 @@ def build_parser() -> argparse.ArgumentParser:
             "recorded or simulated study.", 78))
     p.add_argument("--study", metavar="PATH", type=_path,
                    help="folder of episode files (default: the built-in synthetic study, "
-                   "generated on first use)")
+                   "generated on first use), or tmm-hai:LOGS for the tmm-hai study "
+                   "software's logs (a folder of <participant>.txt or its logs.zip), imported "
+                   "once into the cache")
     p.add_argument("--robot", metavar="AGENT",
                    help="instead of --study, first simulate a study with this robot as A0 (an "
                    "agent name such as astar or sb3-ppo_astar_rsmm3_d4, or module:Class) and "
@@ -163,8 +165,9 @@ def build_parser() -> argparse.ArgumentParser:
                    "checkpoint; only for checkpoints you trust, since unpickling can run any "
                    "code (without it only the weights and spaces are read)")
     p.add_argument("--models", default="paper-lp,lp", type=_list,
-                   help="comma-separated belief models: paper-lp, lp, llm, or a class as "
-                   "module:Class or path/to/file.py:Class (default: paper-lp,lp)")
+                   help="comma-separated belief models: paper-lp, lp, llm, tmm-hai, "
+                   "tmm-hai-shared, tmm-hai-fix-<defect>, or a class as module:Class or "
+                   "path/to/file.py:Class (default: paper-lp,lp)")
     p.add_argument("--robot-views", default=",".join(PAPER_ROBOT_VIEWS), type=_list,
                    help="comma-separated robot views, e.g. O9,D4,V3,full (default: the "
                    "paper's 14)")
@@ -297,9 +300,31 @@ def _prepare(args: argparse.Namespace) -> tuple[SweepConfig, list[str]]:
     return SweepConfig(tuple(args.models), robot_views, user_view, llm=llm), names
 
 
+TMM_HAI_PREFIX = "tmm-hai:"
+
+
+def _import_tmm_hai(logs: str) -> Path:
+    """The study imported (once, cached) from the tmm-hai study software's logs."""
+    from ..data.tmm_hai import cached_import
+
+    folder, problems = cached_import(logs)
+    for p in problems:
+        print(f"{PROG}: note: {p}", file=sys.stderr)
+    print(f"{PROG}: the logs {logs!r} are imported into {str(folder)!r}", file=sys.stderr)
+    return folder
+
+
 def _load(study_path: Path) -> Study:
-    """The study at ``study_path`` (each file is checked by replay when it is scored)."""
+    """The study at ``study_path`` (each file is checked by replay when it is scored), less
+    the rounds its header marks as not graded (the browser study's intro and practice)."""
     study = load_study(study_path, verify=False)
+    ungraded = [key for key, e in study.episodes.items()
+                if (e.header.get("meta") or {}).get("graded") is False]
+    for key in ungraded:
+        del study.episodes[key]
+    if ungraded:
+        print(f"{PROG}: note: {len(ungraded)} round(s) marked as not graded (intro or practice) "
+              "are left out", file=sys.stderr)
     return study
 
 
@@ -354,6 +379,8 @@ def _main(args: argparse.Namespace) -> ExitCode:
     study_path = Path(args.study) if args.study else None
     try:
         config, names = _prepare(args)
+        if args.study and args.study.startswith(TMM_HAI_PREFIX):
+            study_path = _import_tmm_hai(args.study[len(TMM_HAI_PREFIX):])
         study = _load(study_path) if study_path else None
     except OvercookedPOError as e:
         _error(e)

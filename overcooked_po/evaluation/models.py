@@ -21,8 +21,9 @@ worker process, so it must be importable there: ``evaluate.py --models lp,mypack
 (or ``path/to/file.py:MyModel``).
 
 Built in: ``paper-lp`` (the paper's B^LP: the paper-faithful tracker and the LP rules), ``lp``
-(the improved tracker and the LP rules) and ``llm`` (B^LP+LLM: the improved tracker's ``pred``
-put to a language model, see :mod:`overcooked_po.sa.llm`).
+(the improved tracker and the LP rules), ``llm`` (B^LP+LLM: the improved tracker's ``pred``
+put to a language model, see :mod:`overcooked_po.sa.llm`) and the study software
+(:data:`TMM_HAI_MODELS`: its three-model chain and grader rules, RULES §10).
 
 Scoring a model's option against a participant's (:func:`option_score`): neither side carries
 the fine-grained fact behind it, so each option stands for the fact it names. Locations score
@@ -43,7 +44,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Protocol, runtime_checkable
 
-from ..belief import Belief, Tracker, tracker_names
+from ..belief import DEFECT_NAMES, Belief, TmmHaiDefects, TmmHaiSpec, Tracker, tracker_names
 from ..core.errors import QuestionError, RegistryError
 from ..core.layout import Layout
 from ..sa import NO_IDEA, Query, answer
@@ -65,14 +66,19 @@ __all__ = [
     "LLMModel",
     "LLMSettings",
     "LPModel",
+    "TMM_HAI_MODELS",
+    "TmmHaiModel",
     "check_option",
     "load_model",
     "option_score",
     "tracker_key",
 ]
 
+#: The study software (RULES §10): ``tmm-hai`` with independent beliefs, ``tmm-hai-shared``
+#: as it ran, and ``tmm-hai-fix-<defect>``: as it ran with that one defect fixed.
+TMM_HAI_MODELS = ("tmm-hai", "tmm-hai-shared") + tuple(f"tmm-hai-fix-{n}" for n in DEFECT_NAMES)
 #: The built-in model names.
-BUILTIN_MODELS = ("paper-lp", "lp", "llm")
+BUILTIN_MODELS = ("paper-lp", "lp", "llm", *TMM_HAI_MODELS)
 
 
 @runtime_checkable
@@ -98,6 +104,35 @@ class LPModel:
 
     def __repr__(self) -> str:
         return f"LPModel({self.name!r}, tracker={self.tracker!r})"
+
+
+class TmmHaiModel:
+    """The study software's ``pred`` belief (:class:`~overcooked_po.belief.TmmHaiChain`)
+    answered by the authors' grader rules, with the given defects."""
+
+    def __init__(self, name: str, defects: TmmHaiDefects) -> None:
+        self.name = name
+        self.defects = defects
+        self.tracker = TmmHaiSpec(defects)
+
+    def answer(self, query: Query, belief: Belief, respondent: int) -> str:
+        """The grader rules' option."""
+        return answer(query, belief, respondent, rules="tmm-hai", defects=self.defects).option
+
+    def __repr__(self) -> str:
+        return f"TmmHaiModel({self.name!r}, {self.defects!r})"
+
+
+def tmm_hai_model(name: str) -> TmmHaiModel:
+    """A model of :data:`TMM_HAI_MODELS` by name."""
+    if name not in TMM_HAI_MODELS:
+        raise RegistryError(_unknown(name))
+    study = TmmHaiDefects.study()
+    if name == "tmm-hai":
+        return TmmHaiModel(name, study.fixed("shared-belief"))
+    if name == "tmm-hai-shared":
+        return TmmHaiModel(name, study)
+    return TmmHaiModel(name, study.fixed(name.removeprefix("tmm-hai-fix-")))
 
 
 @dataclass(frozen=True)
@@ -244,6 +279,8 @@ def load_model(spec: str, llm: LLMSettings | None = None) -> Any:
         return LPModel(spec, spec)
     if spec == "llm":
         return LLMModel(llm or LLMSettings())
+    if spec in TMM_HAI_MODELS:
+        return tmm_hai_model(spec)
     if ":" not in spec:
         raise RegistryError(_unknown(spec))
     cls = _import_spec(spec)

@@ -10,7 +10,9 @@ Figures written to the output folder:
   participants (per tracker) and each model vs participants;
 * ``models.png``: model-vs-model bars per robot view;
 * ``confusion_<source>.png``: per question category, the participants' options against the
-  truth's or a model's (at the full view), as heatmaps of counts.
+  truth's or a model's (at the full view), as heatmaps of counts;
+* ``tmm_hai_views.png`` (with the ``tmm-hai-shared`` model): agreement by robot view of the
+  study software, each defect fixed alone, and the LP models.
 """
 
 from __future__ import annotations
@@ -26,9 +28,11 @@ import numpy as np
 
 from ..sa import QUESTIONS
 from .output import write_atomic
-from .stats import PAPER, Stat, Summary, TTest, category_options
+from .stats import PAPER, Stat, Summary, TTest, category_options, ttest
 
-__all__ = ["FIGURES", "headline", "terminal_summary", "write_figures", "write_report"]
+__all__ = [
+    "FIGURES", "headline", "terminal_summary", "tmm_hai_section", "write_figures", "write_report",
+]
 
 #: The figures every report has (confusion tables come one per source on top).
 FIGURES = ("participants_vs_true.png", "pred_vs_participants.png", "views.png", "models.png")
@@ -412,6 +416,8 @@ def write_report(s: Summary, out: str | Path, figures: Sequence[Path], *,
             L.append(f"- usage: {_usage_text(usage['llm'])}.")
         L.append("")
 
+    L += tmm_hai_section(s, out)
+
     L += ["## Confusion tables (participant's option: rows)", ""]
     for source in ["true", *s.models]:
         name = f"confusion_{_slug(source)}.png"
@@ -434,6 +440,97 @@ def write_report(s: Summary, out: str | Path, figures: Sequence[Path], *,
     L += [f"- {p}" for p in problems] if problems else ["None: every file was scored."]
     L.append("")
     return write_atomic(out / "report.md", "\n".join(L))
+
+
+#: The study software as it ran, and the figure of the defects section.
+STUDY_MODEL = "tmm-hai-shared"
+TMM_HAI_FIGURE = "tmm_hai_views.png"
+
+
+def _view_drop(s: Summary, model: str) -> tuple[float, str | None, int, int]:
+    """(reference mean - lowest reduced-view mean, that view, reduced views significantly
+    below the reference (t-test p < 0.05), reduced views tested) of a model's agreement."""
+    ref = s.reference
+    base = s.model_scores(ref, model)
+    worst, worst_v, below, tested = math.nan, None, 0, 0
+    for v in s.views:
+        if v == ref:
+            continue
+        m = s.model_stat(v, model).mean
+        if math.isnan(m):
+            continue
+        tested += 1
+        if worst_v is None or m < worst:
+            worst, worst_v = m, v
+        t = ttest(ref, base, v, s.model_scores(v, model))
+        below += t.significant and t.mean_b < t.mean_a
+    drop = s.model_stat(ref, model).mean - worst if worst_v is not None else math.nan
+    return drop, worst_v, below, tested
+
+
+def tmm_hai_section(s: Summary, out: str | Path) -> list[str]:
+    """The report section on the study software (``tmm-hai-*`` models): does its ``pred``
+    agreement with the participants drop with the robot's view (H2), and which defect, fixed
+    alone, changes that answer; draws ``tmm_hai_views.png`` into ``out``. Empty without the
+    ``tmm-hai-shared`` model or with fewer than two views."""
+    if STUDY_MODEL not in s.models or len(s.views) < 2 or s.reference is None:
+        return []
+    fixes = [m for m in s.models if m.startswith("tmm-hai-fix-")]
+    # tmm-hai is tmm-hai-fix-shared-belief under another name
+    same = "tmm-hai-fix-shared-belief" in fixes
+    others = [m for m in ("tmm-hai", "paper-lp", "lp") if m in s.models
+              and not (m == "tmm-hai" and same)]
+    ref = s.reference
+
+    def verdict(m: str) -> tuple[bool, float, str]:
+        drop, v, below, tested = _view_drop(s, m)
+        text = (f"from {_f(s.model_stat(ref, m).mean)} at {ref} to "
+                f"{_f(s.model_stat(v, m).mean)} at {v} (a drop of {drop:.3f}); significantly "
+                f"lower at {below} of {tested} reduced views") if v else "no reduced view scored"
+        return below > 0, drop, text
+
+    drops, base_drop, base_text = verdict(STUDY_MODEL)
+    L = ["## The study software and its defects", "",
+         f"`{STUDY_MODEL}` is the authors' study software as it ran (RULES §10: its three-model "
+         "chain with one shared robot/pred belief and its grader's answer rules); each "
+         "`tmm-hai-fix-<defect>` is the same with one defect fixed, `tmm-hai` with independent "
+         "beliefs. Agreement is each model's option against the participant's.", "",
+         f"- H2 with the study software as it was: agreement {base_text}: "
+         f"**{'it drops' if drops else 'no significant drop'}** with the robot's view."]
+    for m in fixes:
+        d, drop, text = verdict(m)
+        change = "changes the answer" if d != drops else "keeps the answer"
+        L.append(f"- `{m}` {change}: {text}; the drop changes by {drop - base_drop:+.3f}.")
+    header = ["view", STUDY_MODEL, *fixes, *others]
+    rows = [[v] + [_f(s.model_stat(v, m).mean) for m in header[1:]] for v in s.views]
+    L += [""] + _table(header, rows) + ["", f"![study software by view]({TMM_HAI_FIGURE})", ""]
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(8.5, 4.5))
+    x = np.arange(len(s.views))
+    markers = "sv^D<>P*"
+    study = [s.model_stat(v, STUDY_MODEL).mean for v in s.views]
+    for k, m in enumerate(fixes):
+        y = [s.model_stat(v, m).mean for v in s.views]
+        label = f"study, {m.removeprefix('tmm-hai-fix-')} fixed" + (
+            " (= study)" if np.allclose(y, study, equal_nan=True) else "")
+        ax.plot(x, y, marker=markers[k % 8], lw=1.5, ms=7, alpha=0.85, label=label)
+    for m in others:
+        ax.plot(x, [s.model_stat(v, m).mean for v in s.views], marker="o", ls="--", lw=1.5,
+                label=m)
+    ax.plot(x, study, marker="o", lw=3,
+            color="black", zorder=5, label=f"study software ({STUDY_MODEL})")
+    ax.set_xticks(x, s.views)
+    ax.set_ylim(0, 1)
+    ax.set_xlabel("robot view")
+    ax.set_ylabel("pred agreement with participants")
+    ax.set_title("The study software by robot view, each defect fixed alone, and the LP models")
+    ax.grid(axis="y", alpha=0.3)
+    ax.legend(fontsize=8, loc="center left", bbox_to_anchor=(1.0, 0.5))
+    png = io.BytesIO()
+    fig.savefig(png, dpi=110, format="png", bbox_inches="tight")
+    plt.close(fig)
+    write_atomic(Path(out) / TMM_HAI_FIGURE, png.getvalue())
+    return L
 
 
 def _tracker_verdict(s: Summary) -> list[str]:

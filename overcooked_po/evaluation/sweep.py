@@ -49,7 +49,7 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any, NamedTuple
 
-from ..belief import make_tracker
+from ..belief import TmmHaiSpec, make_tracker
 from ..core.errors import OvercookedPOError, QuestionError
 from ..data import DataError, Episode, Problem, Study, read_episode
 from ..sa import Query, answer, score, score_response
@@ -232,6 +232,14 @@ class EpisodeBeliefs:
                 self.lanes.append(_Lane(view, cells, key, self._makers[key]()))
         self.user_view = View.parse(user_view)
         self._user_cells = _visible_cells(layout, self.user_view)
+        # trackers that build their own chain (the study software's): one chain per lane
+        chains = {k: TmmHaiSpec() if t == "tmm-hai" else t for k, t in trackers.items()
+                  if t == "tmm-hai" or callable(getattr(t, "chain", None))}
+        self._chained = set(chains)
+        for lane in self.lanes:
+            if lane.key in chains:
+                lane.robot_t = chains[lane.key].chain(layout, lane.view, self.user_view, robot,
+                                                      user)
         self._true_t = make_tracker(TRUE_TRACKER, layout)
         self._groups: dict[str, list[_PredGroup]] = {}
         self.true = None
@@ -254,6 +262,10 @@ class EpisodeBeliefs:
         ucells, umask = (None, full.mask) if user is None else user
         seen = None
         for lane in self.lanes:
+            if lane.key in self._chained:
+                chain = lane.robot_t.reset(full) if first else lane.robot_t.update(full)
+                lane.robot, lane.pred = chain.robot, chain.pred
+                continue
             vis = lane.cells(robot_p.position, robot_p.orientation)
             if vis is None:
                 robot_obs = full._replace(observer=robot_i)
@@ -275,7 +287,7 @@ class EpisodeBeliefs:
                 if o.exists and o.holder is None and (ucells is None or o.position in ucells)
             )
         if first:
-            for key in self._makers:
+            for key in [k for k in self._makers if k not in self._chained]:
                 mine = [lane for lane in self.lanes if lane.key == key]
                 if self._shared[key]:
                     self._groups[key] = [_PredGroup(None, mine)]

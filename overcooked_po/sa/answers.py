@@ -34,7 +34,7 @@ from __future__ import annotations
 import math
 import weakref
 from dataclasses import dataclass
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 from ..belief.belief import Belief, BelievedObject
 from ..core.errors import QuestionError
@@ -347,13 +347,26 @@ _RULES = {
 }
 
 
-def answer(question: QueryLike, belief: Belief, respondent: int = DEFAULT_RESPONDENT) -> Answer:
-    """The LP answer of ``belief`` to one question, asked of agent ``respondent``.
+def answer(question: QueryLike, belief: Belief, respondent: int = DEFAULT_RESPONDENT,
+           rules: str = "paper", defects: Any = None) -> Answer:
+    """The answer of ``belief`` to one question, asked of agent ``respondent``.
 
     ``question`` is a :class:`Query`, an ``(id, variant)`` pair, or the id of a question with a
-    single variant. Raises :class:`QuestionError` for an unknown question, variant or respondent.
+    single variant. ``rules="paper"``: the LP rules above; ``rules="tmm-hai"``: the authors'
+    grader (:mod:`overcooked_po.sa.tmm_hai`), with ``defects`` a
+    :class:`~overcooked_po.belief.tmm_hai.TmmHaiDefects` or a mapping of defect names (None:
+    every answer defect on). Raises :class:`QuestionError` for an unknown question, variant,
+    respondent or rules.
     """
     q = as_query(question)
+    if rules != "paper":
+        if rules == "tmm-hai":
+            from .tmm_hai import answer as tmm_hai_answer
+
+            return tmm_hai_answer(q, belief, respondent, defects)
+        raise QuestionError(f"unknown answer rules {rules!r}; valid: 'paper', 'tmm-hai'")
+    if defects is not None:
+        raise QuestionError("defects= applies only to rules='tmm-hai'")
     option, fact = _RULES[q.question_id](_Summary(belief, respondent), q.variant)
     return Answer(q.question_id, q.variant, option, fact)
 

@@ -2,11 +2,17 @@
 
 A :class:`Question` is a category (``ingredient_location``, ...) with one or more variants (the
 ingredient, the pot, the agent asked about); a :class:`Query` is one question asked in one
-variant, with its text and options. Question texts and options are exactly the study's.
+variant, with its text and options. Texts and options are the study's, verbatim
+(``env/server/static/js/insitu-questions.js`` of ``gt-cec/tmm-hai``): ``text`` without the
+page's markup, ``html`` as the page showed it (and as its logs record it).
+
+Files written with earlier versions of this bank named one option differently; those names
+are read as today's (:data:`LEGACY_OPTIONS`, :func:`canonical_option`).
 """
 
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass
 
 from ..core.errors import QuestionError
@@ -28,25 +34,33 @@ ACTIVITIES = (
     "Getting ingredient for pot",
     "Getting dish for soup",
     "Bringing soup to station",
-    "Idling - all soups complete",
+    "Idling, all soups complete",
 )
 SOUPS_REMAINING_OPTIONS = ("No soups", "1-2 soups", "3-4 soups", "5+ soups", NO_IDEA)
+
+#: Option names written by earlier versions of this bank -> the study's option.
+LEGACY_OPTIONS: dict[str, str] = {"Idling - all soups complete": "Idling, all soups complete"}
+
+
+def canonical_option(option: str) -> str:
+    """Today's name of an option (an option named as in :data:`LEGACY_OPTIONS` is renamed)."""
+    return LEGACY_OPTIONS.get(option, option)
 
 
 @dataclass(frozen=True)
 class Question:
     """One question category of the bank.
 
-    ``text`` is a template whose ``{}`` takes the variant's phrase (``phrases``, aligned with
-    ``variants``); ``options`` holds each variant's options, aligned the same way. A question
+    ``texts`` (plain) and ``html`` (as the study's page showed it) hold each variant's
+    question, ``options`` each variant's options, all aligned with ``variants``. A question
     with a single variant has the variant ``None``.
     """
 
     id: str
     level: str
-    text: str
     variants: tuple[str | None, ...]
-    phrases: tuple[str, ...]
+    texts: tuple[str, ...]
+    html: tuple[str, ...]
     options: tuple[tuple[str, ...], ...]
 
     def _index(self, variant: str | None) -> int:
@@ -58,8 +72,12 @@ class Question:
             ) from None
 
     def text_for(self, variant: str | None = None) -> str:
-        """The question as put to the respondent, in one variant."""
-        return self.text.format(self.phrases[self._index(variant)])
+        """The question as put to the respondent, in one variant (without markup)."""
+        return self.texts[self._index(variant)]
+
+    def html_for(self, variant: str | None = None) -> str:
+        """The question as the study's page showed it, markup included."""
+        return self.html[self._index(variant)]
 
     def options_for(self, variant: str | None = None) -> tuple[str, ...]:
         """The options offered in one variant, in the study's order."""
@@ -70,50 +88,73 @@ class Question:
         return tuple(Query(self.id, v) for v in self.variants)
 
 
+GUESS = " Make your best guess."
+#: How the study's page marked up the words it highlighted.
+_MARKUP = {
+    "Onion": "<b style='color:goldenrod'>Onion</b>",
+    "Tomato": "<b style='color:red'>Tomato</b>",
+    "TEAMMATE": "<b style='color:blue'>TEAMMATE</b>",
+    "YOU": "<b style='color:#009966'>YOU</b>",
+}
+
+
 def _question(
     id: str,
     level: str,
-    text: str,
-    variants: dict[str | None, str],
+    texts: dict[str | None, tuple[str, str]],
     options: tuple[str, ...] | dict[str | None, tuple[str, ...]],
 ) -> Question:
+    """``texts``: variant -> (the question with ``{}`` for the highlighted word, that word)."""
+    plain = tuple(t.format(w) for t, w in texts.values())
+    html = tuple(t.format(_MARKUP.get(w, w)) for t, w in texts.values())
     per_variant = (
-        tuple(options[v] for v in variants)
+        tuple(options[v] for v in texts)
         if isinstance(options, dict)
-        else (options,) * len(variants)
+        else (options,) * len(texts)
     )
-    return Question(id, level, text, tuple(variants), tuple(variants.values()), per_variant)
+    return Question(id, level, tuple(texts), plain, html, per_variant)
 
-
-AGENTS = {"teammate": "is your TEAMMATE", "you": "are YOU"}
 
 #: The bank, in the order of RULES.md section 5.
 QUESTIONS: tuple[Question, ...] = (
     _question(
-        "ingredient_location", "L1", "Where is the nearest available {}?",
-        {"onion": "Onion", "tomato": "Tomato"}, INGREDIENT_LOCATION_OPTIONS,
+        "ingredient_location", "L1",
+        {v: ("Where is the nearest available {}?" + GUESS, w)
+         for v, w in (("onion", "Onion"), ("tomato", "Tomato"))},
+        INGREDIENT_LOCATION_OPTIONS,
     ),
     _question(
-        "ingredient_available", "L1", "Is there at least one available {}?",
-        {"onion": "Onion", "tomato": "Tomato"}, INGREDIENT_AVAILABLE_OPTIONS,
-    ),
-    _question("agent_location", "L1", "Where {}?", AGENTS, AGENT_LOCATION_OPTIONS),
-    _question(
-        "pot_fullness", "L1", "How full is the {} pot?",
-        {"leftmost": "leftmost", "rightmost": "rightmost"}, POT_FULLNESS_OPTIONS,
+        "ingredient_available", "L1",
+        {v: ("Is there at least one available {}?" + GUESS, w)
+         for v, w in (("onion", "Onion"), ("tomato", "Tomato"))},
+        INGREDIENT_AVAILABLE_OPTIONS,
     ),
     _question(
-        "pot_status", "L2", "What is the {} pot's status?",
-        {"leftmost": "leftmost", "rightmost": "rightmost"}, POT_STATUS_OPTIONS,
+        "agent_location", "L1",
+        {"teammate": ("Where is your {}?" + GUESS, "TEAMMATE"), "you": ("Where are {}?", "YOU")},
+        AGENT_LOCATION_OPTIONS,
     ),
     _question(
-        "agent_activity", "L2", "What {} doing now?", AGENTS,
+        "pot_fullness", "L1",
+        {v: ("How full is the {} pot?" + GUESS, v) for v in ("leftmost", "rightmost")},
+        POT_FULLNESS_OPTIONS,
+    ),
+    _question(
+        "pot_status", "L2",
+        {v: ("What is the {} pot's status?" + GUESS, v) for v in ("leftmost", "rightmost")},
+        POT_STATUS_OPTIONS,
+    ),
+    _question(
+        "agent_activity", "L2",
+        {"teammate": ("What is your {} doing now?" + GUESS, "TEAMMATE"),
+         "you": ("What are {} doing now?", "YOU")},
         {"teammate": ACTIVITIES + (NO_IDEA,), "you": ACTIVITIES},
     ),
     _question(
         "soups_remaining", "L2",
-        "How many more soups can be made/delivered, including soups in progress?{}",
-        {None: ""}, SOUPS_REMAINING_OPTIONS,
+        {None: ("How many more soups can be made/delivered, including soups in-progress?{}",
+                GUESS)},
+        SOUPS_REMAINING_OPTIONS,
     ),
 )
 _BY_ID = {q.id: q for q in QUESTIONS}
@@ -155,8 +196,13 @@ class Query:
 
     @property
     def text(self) -> str:
-        """The question as put to the respondent."""
+        """The question as put to the respondent (without markup)."""
         return self.question.text_for(self.variant)
+
+    @property
+    def html(self) -> str:
+        """The question as the study's page showed it, markup included."""
+        return self.question.html_for(self.variant)
 
     @property
     def options(self) -> tuple[str, ...]:
@@ -198,3 +244,21 @@ def as_query(question: QueryLike) -> Query:
     raise QuestionError(
         f"cannot read {question!r} as a question; give a Query, an (id, variant) pair or an id"
     )
+
+
+_TAG = re.compile(r"<[^>]*>")
+_BY_TEXT = {" ".join(q.text.split()).lower(): q for q in ALL_QUERIES}
+
+
+def query_from_text(text: str) -> Query:
+    """The query whose text (plain, or with the study page's markup) this is; case and runs
+    of blanks do not matter. :class:`QuestionError` for a text that is not in the bank."""
+    if not isinstance(text, str):
+        raise QuestionError(f"question text {text!r} must be a string")
+    key = " ".join(_TAG.sub("", text).split()).lower()
+    try:
+        return _BY_TEXT[key]
+    except KeyError:
+        raise QuestionError(
+            f"{text[:120]!r} is not a question of the bank; e.g. {ALL_QUERIES[0].text!r}"
+        ) from None

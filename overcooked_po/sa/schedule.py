@@ -2,11 +2,18 @@
 
 The game pauses every ``every_s`` seconds of play, i.e. at ticks ``k * every_s * fps`` for
 k = 1, 2, ... strictly before the end of the round (``play_ticks``): 300, 600 and 900 in a
-930-tick study round. Each pause asks ``n_questions`` different question categories, drawn
-without replacement from the bank until all are used, then from a refilled bank (a refill in
-the middle of a pause never repeats a category of that pause); each category's variant is drawn
-uniformly. All draws come from a numpy ``Generator`` seeded by ``reset(seed)``, in pause order,
-so the questions at a tick depend only on the seed and the tick.
+930-tick study round.
+
+Each pause draws ``n_questions`` questions the way the study's page did
+(``generateInSituQuestions`` in ``insitu-questions.js`` of ``gt-cec/tmm-hai``): for each
+question, a category uniformly from the :data:`CATEGORIES` not yet asked in the round (all of
+them again, and the record of asked ones cleared, once every one was asked; so a refill in the
+middle of a pause can draw that pause's category again), then its sub-type and variant
+uniformly, in the page's order (ingredient then nearest/exists; you/teammate; pot then
+fullness/status). The page showed the drawn questions last first, and so does
+:meth:`Schedule.queries_at`. All draws come from a numpy ``Generator`` seeded by
+``reset(seed)``, in pause order, so the questions at a tick depend only on the seed and the
+tick.
 """
 
 from __future__ import annotations
@@ -18,15 +25,38 @@ import numpy as np
 
 from ..core.errors import OvercookedPOError, QuestionError
 from ..core.layout import Layout
-from .questions import QUESTION_IDS, Query, get_question
+from .questions import Query
+
+#: The study's question categories, in the page's order.
+CATEGORIES: tuple[str, ...] = (
+    "ingredient", "agent_location", "pot", "agent_activity", "soups_remaining",
+)
+
+
+def _draw_category(category: str, pick) -> Query:
+    """One question of a category; ``pick(seq)`` draws one element uniformly."""
+    if category == "ingredient":
+        ingredient = pick(("onion", "tomato"))
+        kind = pick(("ingredient_location", "ingredient_available"))  # nearest / exists
+        return Query(kind, ingredient)
+    if category == "agent_location":
+        return Query("agent_location", pick(("teammate", "you")))
+    if category == "pot":
+        pot = pick(("leftmost", "rightmost"))
+        return Query(pick(("pot_fullness", "pot_status")), pot)
+    if category == "agent_activity":
+        return Query("agent_activity", pick(("you", "teammate")))
+    pick(("soups_remaining",))  # the page draws from a list of one sub-type
+    return Query("soups_remaining")
 
 
 class Schedule:
     """The SAGAT plan of one round.
 
     ``fps`` ticks per second, pauses every ``every_s`` seconds of play (``every_s * fps`` must
-    be a whole number of ticks), ``n_questions`` per pause, ``play_ticks`` the round's length
-    in ticks (None: unbounded). ``seed`` seeds the generator as ``reset(seed)`` does.
+    be a whole number of ticks), ``n_questions`` per pause (at most one per category),
+    ``play_ticks`` the round's length in ticks (None: unbounded). ``seed`` seeds the generator
+    as ``reset(seed)`` does.
     """
 
     def __init__(
@@ -43,10 +73,11 @@ class Schedule:
                 f"every_s * fps = {every_s} * {fps} = {period} ticks; the pause period must be "
                 "a positive whole number of ticks"
             )
-        if not 1 <= n_questions <= len(QUESTION_IDS):
+        if isinstance(n_questions, bool) or not isinstance(n_questions, int) \
+                or not 1 <= n_questions <= len(CATEGORIES):
             raise QuestionError(
-                f"n_questions={n_questions!r}; a pause asks 1..{len(QUESTION_IDS)} different "
-                "question categories"
+                f"n_questions={n_questions!r}; a pause asks 1..{len(CATEGORIES)} questions "
+                "(there are that many categories)"
             )
         if play_ticks is not None and play_ticks < 0:
             raise OvercookedPOError(f"play_ticks={play_ticks!r} must be >= 0 ticks or None")
@@ -54,7 +85,7 @@ class Schedule:
         self.play_ticks = play_ticks
         self.period = int(period)
         self._rng = np.random.default_rng(seed)
-        self._pool: list[str] = []
+        self._asked: list[str] = []
         self._plan: list[list[Query]] = []
 
     @classmethod
@@ -69,7 +100,7 @@ class Schedule:
         continued when ``seed`` is None."""
         if seed is not None:
             self._rng = np.random.default_rng(seed)
-        self._pool = []
+        self._asked = []
         self._plan = []
 
     @property
@@ -102,18 +133,16 @@ class Schedule:
         for tick in ticks:
             yield tick, self.queries_at(tick)
 
+    def _pick(self, seq):
+        return seq[int(self._rng.integers(len(seq)))]
+
     def _draw(self) -> list[Query]:
-        chosen: list[str] = []
-        while len(chosen) < self.n_questions:
-            candidates = [q for q in self._pool if q not in chosen]
-            if not candidates:
-                self._pool = list(QUESTION_IDS)
-                continue
-            qid = candidates[int(self._rng.integers(len(candidates)))]
-            self._pool.remove(qid)
-            chosen.append(qid)
-        out = []
-        for qid in chosen:
-            variants = get_question(qid).variants
-            out.append(Query(qid, variants[int(self._rng.integers(len(variants)))]))
-        return out
+        drawn = []
+        for _ in range(self.n_questions):
+            left = [c for c in CATEGORIES if c not in self._asked]
+            if not left:
+                left, self._asked = list(CATEGORIES), []
+            category = self._pick(left)
+            self._asked.append(category)
+            drawn.append(_draw_category(category, self._pick))
+        return drawn[::-1]
