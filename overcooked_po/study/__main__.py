@@ -1,0 +1,7 @@
+"""``python -m overcooked_po.study serve ...`` (see :mod:`overcooked_po.study.cli`)."""
+
+import sys
+
+from .cli import main
+
+sys.exit(main())

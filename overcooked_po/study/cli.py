@@ -1,0 +1,80 @@
+"""``overcooked-po-study`` / ``python -m overcooked_po.study``: run the browser study.
+
+    overcooked-po-study serve --config study.toml --data DIR [--host 127.0.0.1] [--port 8000]
+
+Without ``--config`` it runs the paper's protocol (RULES §9). It prints the study address and
+the admin address with a fresh admin token, then serves until interrupted (Ctrl-C); rounds in
+progress are then closed as incomplete.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Sequence
+
+from ..core.errors import OvercookedPOError
+
+
+def _parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="overcooked-po-study",
+        description="Run the browser study: participants play beside the robot and answer "
+                    "SAGAT questions; every round is recorded as an episode file.")
+    sub = parser.add_subparsers(dest="command", required=True)
+    serve = sub.add_parser("serve", help="serve the study over HTTP")
+    serve.add_argument("--config", default=None,
+                       help="study TOML file (default: the paper's protocol)")
+    serve.add_argument("--data", required=True,
+                       help="data folder (episodes/ and study.sqlite are written there)")
+    serve.add_argument("--host", default="127.0.0.1",
+                       help="address to bind (default: loopback only)")
+    serve.add_argument("--port", type=int, default=8000, help="TCP port (default: 8000)")
+    serve.add_argument("--admin-token", default=None,
+                       help="admin token (default: a fresh random one, printed at start)")
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """The command line; returns the exit status (2 for a bad config or argument)."""
+    args = _parser().parse_args(argv)
+    try:
+        import uvicorn  # noqa: F401
+    except ImportError:
+        print("error: the study server needs the study extra: pip install "
+              "'overcooked_po[study]'", file=sys.stderr)
+        return 2
+    from .config import load_config
+    from .server import create_app, uvicorn_config
+
+    if not 0 <= args.port <= 65535:
+        print(f"error: --port {args.port} is not a TCP port (0 to 65535)", file=sys.stderr)
+        return 2
+    try:
+        config = load_config(args.config)
+        app = create_app(config, args.data, args.admin_token)
+    except (OvercookedPOError, OSError) as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    import uvicorn
+
+    token = app.state.study.admin_token
+    server = uvicorn.Server(uvicorn_config(app, args.host, args.port, log_level="info"))
+    host = f"[{args.host}]" if ":" in args.host else args.host
+
+    original = server.startup
+
+    async def startup(sockets=None) -> None:
+        await original(sockets)
+        if server.started:
+            port = server.servers[0].sockets[0].getsockname()[1]
+            print(f"Study at http://{host}:{port}/  admin: http://{host}:{port}/admin?"
+                  f"token={token}", flush=True)
+
+    server.startup = startup
+    server.run()
+    return 0 if server.started else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,105 @@
+"""Recording one participant-round as an episode file (:class:`overcooked_po.data.EpisodeWriter`).
+
+While a round runs it is written to ``episodes/<participant>_<kitchen>.jsonl``, with a snapshot
+(and a flush) every second of play, so a crash loses at most the last second and leaves a
+file that loads as truncated. When the round ends the file is closed, compressed to a temporary
+file, synced, and moved into place as ``<participant>_<kitchen>.jsonl.gz`` with
+``os.replace``; only then is the running file removed. A finished round is never written again.
+"""
+
+from __future__ import annotations
+
+import gzip
+import os
+import shutil
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+from ..core.layout import Layout
+from ..core.rules import Event
+from ..core.state import GameState
+from ..data import DataError, EpisodeWriter
+from .protocol import check_participant
+
+TMP_SUFFIX = ".tmp"
+
+
+def episode_paths(folder: Path, participant: str, kitchen: str) -> tuple[Path, Path]:
+    """The running and the finished file of one participant-round."""
+    check_participant(participant)
+    stem = f"{participant}_{kitchen}"
+    return folder / f"{stem}.jsonl", folder / f"{stem}.jsonl.gz"
+
+
+def _fsync_dir(folder: Path) -> None:
+    try:
+        fd = os.open(folder, os.O_RDONLY)
+    except OSError:
+        return
+    try:
+        os.fsync(fd)
+    except OSError:
+        pass
+    finally:
+        os.close(fd)
+
+
+class RoundRecorder:
+    """The episode file of one participant-round; ``flush_every`` ticks between flushes (one
+    second of play)."""
+
+    def __init__(self, folder: str | os.PathLike, layout: Layout, state: GameState, *,
+                 participant: str, seed: int, views: Mapping[str, str],
+                 agents: Mapping[str, str], meta: Mapping[str, Any], flush_every: int) -> None:
+        self.folder = Path(folder)
+        self.running, self.final = episode_paths(self.folder, participant, layout.name)
+        if self.final.exists():
+            raise DataError(f"participant {participant!r} has a finished round on "
+                            f"{layout.name!r} already; it is never overwritten", self.final)
+        self.writer = EpisodeWriter(self.running, layout, state, participant=participant,
+                                    seed=seed, views=views, agents=agents,
+                                    snapshot_every=flush_every, meta=meta, compress=False)
+
+    def tick(self, actions: Sequence[int], events: Sequence[Event], state: GameState) -> None:
+        self.writer.tick(actions, events, state)
+
+    def sa(self, t: int, question: str, variant: str | None, options: Sequence[str],
+           answer: str | None, response_time_s: float | None, meta: Mapping[str, Any]) -> None:
+        """An SA answer of the participant (A1) asked after ``t`` ticks (written and flushed
+        at once)."""
+        self.writer.sa(t, question, variant, options, answer, response_time_s, 1, meta)
+
+    def finish(self, reason: str) -> Path:
+        """End the episode (``horizon``, ``no_more_soup`` or ``interrupted``) and move it into
+        place atomically; returns the finished file."""
+        self.writer.close(reason)
+        tmp = self.final.with_name(self.final.name + TMP_SUFFIX)
+        with open(self.running, "rb") as src, open(tmp, "wb") as raw:
+            with gzip.GzipFile(filename="", mode="wb", fileobj=raw, mtime=0,
+                               compresslevel=1) as gz:
+                shutil.copyfileobj(src, gz)
+            raw.flush()
+            os.fsync(raw.fileno())
+        os.replace(tmp, self.final)
+        _fsync_dir(self.folder)
+        self.running.unlink()
+        return self.final
+
+
+def recover(folder: str | os.PathLike) -> list[Path]:
+    """Tidy an episodes folder after a crash: remove temporary files, and running files whose
+    finished file exists. Returns the running files left (rounds cut off by the crash; each
+    loads as a truncated episode)."""
+    root = Path(folder)
+    if not root.is_dir():
+        return []
+    for tmp in root.glob(f"*{TMP_SUFFIX}"):
+        tmp.unlink()
+    left = []
+    for running in sorted(root.glob("*.jsonl")):
+        if running.with_name(running.name + ".gz").exists():
+            running.unlink()
+        else:
+            left.append(running)
+    return left
