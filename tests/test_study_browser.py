@@ -21,37 +21,13 @@ from pathlib import Path
 
 import pytest
 from playwright.sync_api import Browser, Page, expect, sync_playwright
+from study_browser_common import MIN_ANSWER_S, episode_file, is_tomato_red
 
 from overcooked_po.data import read_episode
-from overcooked_po.study.config import load_config
-from overcooked_po.study.server import Handle, run_in_thread
 
 ROOT = Path(__file__).resolve().parents[1]
 SHOTS = Path(os.environ["OVERCOOKED_PO_SHOTS"]) if os.environ.get("OVERCOOKED_PO_SHOTS") else None
 CHROMIUM = os.environ.get("OVERCOOKED_PO_CHROMIUM", "/usr/bin/chromium")
-MIN_ANSWER_S = 0.5
-CONFIG = f"""
-consent_text = "Test consent: you agree to play two short rounds."
-sagat_interval_s = 2
-sagat_questions = 2
-min_answer_s = {MIN_ANSWER_S}
-reconnect_grace_s = 30
-tick_hz = 10
-
-[[stages]]
-name = "practice"
-kitchen = "RSMM2"
-seconds = 4
-questions = true
-graded = false
-
-[[stages]]
-name = "graded"
-kitchen = "RSMM3"
-seconds = 4
-questions = true
-graded = true
-"""
 # Times when the question changes and when Submit becomes enabled (page clock, ms).
 WATCH_SUBMIT = """
 window.__submitLog = [];
@@ -82,15 +58,6 @@ def browser() -> Iterator[Browser]:
         b = pw.chromium.launch(executable_path=CHROMIUM)
         yield b
         b.close()
-
-
-@pytest.fixture()
-def server(tmp_path: Path) -> Iterator[Handle]:
-    path = tmp_path / "study.toml"
-    path.write_text(CONFIG)
-    handle = run_in_thread(load_config(path), tmp_path / "data")
-    yield handle
-    handle.stop()
 
 
 def new_page(browser: Browser, width: int = 1280, height: int = 720) -> Page:
@@ -183,17 +150,6 @@ def cell_rgb(page: Page, x: int, y: int) -> list[int]:
         }""", [x, y])
 
 
-def is_tomato_red(rgb: list[int]) -> bool:
-    r, g, b = rgb
-    return r > 180 and g < 110 and b < 110
-
-
-def episode_file(data: Path, participant: str, kitchen: str) -> Path:
-    files = sorted((data / "episodes").glob(f"{participant}_{kitchen}.jsonl*"))
-    assert len(files) == 1, files
-    return files[0]
-
-
 def shoot(page: Page, name: str, folder: Path | None = None) -> None:
     """Save a screenshot to $OVERCOOKED_PO_SHOTS/NAME (atomically), else to ``folder``."""
     target = SHOTS or folder
@@ -206,14 +162,14 @@ def shoot(page: Page, name: str, folder: Path | None = None) -> None:
     os.replace(tmp, target / name)
 
 
-def test_participant_completes_study_and_recording_scores(browser, server, tmp_path):
+def test_participant_completes_study_and_recording_scores(browser, study_server, tmp_path):
     """Consent, a practice and a graded round by keyboard, every question answered, the
     completion code; the files validate and evaluate.py scores them."""
     data = tmp_path / "data"
     page = new_page(browser)
     requests: list[str] = []
     page.on("request", lambda r: requests.append(r.url))
-    enter_study(page, server.url, "E2E-1")
+    enter_study(page, study_server.url, "E2E-1")
     start_round(page)
     page.wait_for_function("() => document.querySelector('[data-testid=game-canvas]')"
                            ".dataset.tick !== undefined")
@@ -238,7 +194,7 @@ def test_participant_completes_study_and_recording_scores(browser, server, tmp_p
     expect(code).to_be_visible(timeout=WAIT_MS)
     assert page.get_by_test_id("round-done").is_visible()
     token = page.evaluate("localStorage.getItem('overcooked_po.study.token')")
-    state = page.request.get(f"{server.url}api/state",
+    state = page.request.get(f"{study_server.url}api/state",
                              headers={"Authorization": f"Bearer {token}"}).json()
     assert state["finished"] and code.inner_text() == state["completion_code"]
     assert practice and graded
@@ -256,12 +212,12 @@ def test_participant_completes_study_and_recording_scores(browser, server, tmp_p
     assert min(waits) >= MIN_ANSWER_S * 1000 - 20, waits
 
     admin = browser.new_page(viewport={"width": 1280, "height": 720})
-    admin.goto(f"{server.url}admin?token={server.admin_token}")
+    admin.goto(f"{study_server.url}admin?token={study_server.admin_token}")
     expect(admin.get_by_text("E2E-1")).to_be_visible()
     shoot(admin, "admin.png")
     assert not page.errors  # type: ignore[attr-defined]
     # nothing is loaded from anywhere but the study server
-    assert requests and all(u.startswith((server.url, "blob:")) for u in requests), requests
+    assert requests and all(u.startswith((study_server.url, "blob:")) for u in requests), requests
 
     # the files: every tick's keys of A1 as pressed, every answer with its clicks
     practice_ep = read_episode(episode_file(data, "E2E-1", "RSMM2"))
@@ -299,19 +255,19 @@ def test_participant_completes_study_and_recording_scores(browser, server, tmp_p
         assert all(r["participant"] == "E2E-1" and 0 <= float(r["score"]) <= 1 for r in scored)
 
 
-def test_reload_mid_round_resumes_where_it_was(browser, server, tmp_path):
+def test_reload_mid_round_resumes_where_it_was(browser, study_server, tmp_path):
     """Leaving the page mid-round and coming back, a second tab, and a reload during a
     question resume the same round (paused while away); a second browser cannot join as the
     same participant."""
     page = new_page(browser)
-    enter_study(page, server.url, "R-1")
+    enter_study(page, study_server.url, "R-1")
     start_round(page)
     tick = "() => Number(document.querySelector('[data-testid=game-canvas]').dataset.tick)"
     page.wait_for_function(f"() => ({tick})() >= 5", timeout=WAIT_MS)
     left_at = page.evaluate(tick)
     page.goto("about:blank")
     page.wait_for_timeout(1500)  # 15 ticks of wall time away
-    page.goto(f"{server.url}?participant=R-1")
+    page.goto(f"{study_server.url}?participant=R-1")
     expect(page.get_by_test_id("game-canvas")).to_be_visible()
     page.wait_for_function(f"() => ({tick})() >= 0", timeout=WAIT_MS)
     assert left_at <= page.evaluate(tick) <= left_at + 5
@@ -340,7 +296,7 @@ def test_reload_mid_round_resumes_where_it_was(browser, server, tmp_path):
     assert [r.answer for r in ep.sa] == [option for _, option in answered]
 
     other = browser.new_context().new_page()
-    other.goto(f"{server.url}?participant=R-1")
+    other.goto(f"{study_server.url}?participant=R-1")
     expect(other.get_by_role("alert")).to_contain_text("taken")
     expect(other.get_by_test_id("consent-accept")).to_be_hidden()
     other.context.close()
@@ -358,11 +314,11 @@ BAD_MESSAGES = [
 ]
 
 
-def test_malformed_messages_are_refused_and_the_game_goes_on(browser, server, tmp_path):
+def test_malformed_messages_are_refused_and_the_game_goes_on(browser, study_server, tmp_path):
     """A raw WebSocket sends garbage and a flood of keys; each refused message gets an
     error, the socket and the server keep serving, and a participant's round goes on."""
     page = new_page(browser)
-    enter_study(page, server.url, "M-1")
+    enter_study(page, study_server.url, "M-1")
     start_round(page)
     replies = page.evaluate(
         """async ([bad]) => {
@@ -404,8 +360,8 @@ def test_malformed_messages_are_refused_and_the_game_goes_on(browser, server, tm
     while next_event(page) == "question":
         answer(page, 0, by_mouse=True)
     expect(page.get_by_test_id("round-done")).to_be_visible()
-    assert page.request.get(f"{server.url}healthz").json() == {"ok": True}
-    events = server.study.db.events("M-bad")
+    assert page.request.get(f"{study_server.url}healthz").json() == {"ok": True}
+    events = study_server.study.db.events("M-bad")
     assert sum(e["kind"] == "refused" for e in events) == len(BAD_MESSAGES)
     dropped = sum(sum(json.loads(e["detail"]).values()) for e in events if e["kind"] == "dropped")
     assert dropped >= 250, events  # of the 300 keys, at most the rate limit's burst got in
@@ -414,10 +370,10 @@ def test_malformed_messages_are_refused_and_the_game_goes_on(browser, server, tm
     assert not page.errors  # type: ignore[attr-defined]
 
 
-def test_pages_fit_1280x720(browser, server):
+def test_pages_fit_1280x720(browser, study_server):
     """At 1280x720 the instructions' button and the whole board are on screen."""
     page = new_page(browser)
-    page.goto(f"{server.url}?participant=V-1")
+    page.goto(f"{study_server.url}?participant=V-1")
     expect(page.get_by_test_id("consent-accept")).to_be_focused()
     page.keyboard.press("Enter")
     button = page.get_by_test_id("instructions-continue")

@@ -27,35 +27,11 @@ from marionette_driver.by import By
 from marionette_driver.keys import Keys
 from marionette_driver.marionette import Marionette
 from marionette_driver.wait import Wait
+from study_browser_common import MIN_ANSWER_S, episode_file, is_tomato_red
 
 from overcooked_po.data import read_episode
-from overcooked_po.study.config import load_config
-from overcooked_po.study.server import Handle, run_in_thread
 
 FIREFOX = os.environ.get("OVERCOOKED_PO_FIREFOX", "/usr/bin/firefox-esr")
-MIN_ANSWER_S = 0.5
-CONFIG = f"""
-consent_text = "Test consent: you agree to play two short rounds."
-sagat_interval_s = 2
-sagat_questions = 2
-min_answer_s = {MIN_ANSWER_S}
-reconnect_grace_s = 30
-tick_hz = 10
-
-[[stages]]
-name = "practice"
-kitchen = "RSMM2"
-seconds = 4
-questions = true
-graded = false
-
-[[stages]]
-name = "graded"
-kitchen = "RSMM3"
-seconds = 4
-questions = true
-graded = true
-"""
 PREFS = {
     "marionette.port": 0,
     "browser.shell.checkDefaultBrowser": False,
@@ -142,15 +118,6 @@ def firefox(tmp_path_factory) -> Iterator[Marionette]:
         stop(proc)
 
 
-@pytest.fixture()
-def server(tmp_path: Path) -> Iterator[Handle]:
-    path = tmp_path / "study.toml"
-    path.write_text(CONFIG)
-    handle = run_in_thread(load_config(path), tmp_path / "data")
-    yield handle
-    handle.stop()
-
-
 def js(m: Marionette, script: str, *args):
     return m.execute_script(script, script_args=list(args), sandbox=None)
 
@@ -189,11 +156,6 @@ def cell_rgb(m: Marionette, x: int, y: int) -> list[int]:
       return Array.from(c.getContext("2d").getImageData(
         Math.floor((arguments[0] + 0.5) * t), Math.floor((arguments[1] + 0.5) * t), 1, 1).data)
         .slice(0, 3);""", x, y)
-
-
-def is_tomato_red(rgb: list[int]) -> bool:
-    r, g, b = rgb
-    return r > 180 and g < 110 and b < 110
 
 
 def start_round(m: Marionette) -> None:
@@ -238,19 +200,13 @@ def play_round(m: Marionette, keys: list[str], first_pick: int) -> list[tuple[st
     return answers
 
 
-def episode_file(data: Path, participant: str, kitchen: str) -> Path:
-    files = sorted((data / "episodes").glob(f"{participant}_{kitchen}.jsonl*"))
-    assert len(files) == 1, files
-    return files[0]
-
-
-def test_participant_completes_study_in_firefox(firefox, server, tmp_path):
+def test_participant_completes_study_in_firefox(firefox, study_server, tmp_path):
     """Consent, instructions, a practice and a graded round with real key input, every
     question answered by clicks, the completion code; the files validate and hold A1's moves."""
     m = firefox
     data = tmp_path / "data"
     m.set_window_rect(width=1280, height=720)
-    m.navigate(f"{server.url}?participant=FF-1")
+    m.navigate(f"{study_server.url}?participant=FF-1")
     js(m, ERRORS)
     assert "Firefox" in js(m, "return navigator.userAgent;")
     until(m, shown("consent-accept"))
@@ -274,7 +230,7 @@ def test_participant_completes_study_in_firefox(firefox, server, tmp_path):
     graded = play_round(m, graded_keys, first_pick=1)
     code = until(m, f"{shown('completion-code')} && {q('completion-code')}.textContent")
     token = js(m, "return localStorage.getItem('overcooked_po.study.token');")
-    request = urllib.request.Request(f"{server.url}api/state",
+    request = urllib.request.Request(f"{study_server.url}api/state",
                                      headers={"Authorization": f"Bearer {token}"})
     with urllib.request.urlopen(request, timeout=10) as reply:
         state = json.load(reply)
