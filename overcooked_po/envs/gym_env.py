@@ -71,6 +71,9 @@ class OvercookedPOEnv(gymnasium.Env):
         line_of_sight: occlusion by the terrain for every view.
         partner_kwargs: keyword arguments for ``make_policy`` when partners are given by name
             or class.
+        infos, action_mask, action_mask_in_obs, resample_layout, layout_sampler: as in
+            :class:`~overcooked_po.envs.parallel.OvercookedPOParallelEnv` (``infos="small"``
+            shrinks the learner's info; partners still get full infos).
 
     Bad arguments raise an ``OvercookedPOError``: ``RegistryError`` for a partner that is not a
     policy, ``SeedError`` for a bad seed, ``StateError`` for bad reset options, ``ActionError``
@@ -91,10 +94,13 @@ class OvercookedPOEnv(gymnasium.Env):
         render_mode: str | None = None,
         line_of_sight: bool = False,
         partner_kwargs: Mapping[str, Any] | None = None,
+        **options: Any,
     ) -> None:
         self.par = OvercookedPOParallelEnv(
-            layout, view, horizon, obs_type, render_mode, line_of_sight
+            layout, view, horizon, obs_type, render_mode, line_of_sight, **options
         )
+        #: Observations are Dicts with the action mask: partners get the plain observation.
+        self._mask_in_obs = bool(options.get("action_mask_in_obs", False))
         n = self.par.layout.n_players
         if n < 2:
             raise LayoutError(
@@ -134,6 +140,7 @@ class OvercookedPOEnv(gymnasium.Env):
         self.seat = seat
         self.learner = self.par.possible_agents[seat]
         self.partner_agents = [a for a in self.par.possible_agents if a != self.learner]
+        self.par._full_agents = frozenset(self.partner_agents)
         views = dict.fromkeys(self.partner_agents, self.partner_view)
         views[self.learner] = self.view
         self.par.set_views(views)
@@ -153,8 +160,9 @@ class OvercookedPOEnv(gymnasium.Env):
         rng = self.np_random
         if self.learner_seat == "random":
             self._set_seat(int(rng.integers(self.par.layout.n_players)))
+        given = options is not None and options.get("state") is not None
         obs, infos = self.par.reset(
-            seed=int(rng.integers(_SEED_BOUND)), options={"state": state}
+            seed=int(rng.integers(_SEED_BOUND)), options={"state": state} if given else None
         )
         for policy in self.partners:
             policy.reset(int(rng.integers(_SEED_BOUND)))
@@ -175,8 +183,9 @@ class OvercookedPOEnv(gymnasium.Env):
             action = _action_index(self.learner, action)
         actions = {self.learner: action}
         obs, infos = self._last
+        inner = self._mask_in_obs
         for agent, policy in zip(self.partner_agents, self.partners, strict=True):
-            a = policy.act(obs[agent], infos[agent])
+            a = policy.act(obs[agent]["observation"] if inner else obs[agent], infos[agent])
             if a.__class__ is not int or not 0 <= a < N_ACTIONS:
                 a = _action_index(agent, a)
             actions[agent] = a

@@ -6,7 +6,7 @@ import importlib.util
 import operator
 import os
 import warnings
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from typing import Any
 
 import gymnasium
@@ -16,6 +16,7 @@ from pettingzoo import ParallelEnv
 from ..core.checks import check_state
 from ..core.errors import (
     ActionError,
+    LayoutError,
     ObservationError,
     OvercookedPOError,
     SeedError,
@@ -27,6 +28,7 @@ from ..core.rules import N_ACTIONS, Event, deliverable_soups, rewards_by_agent
 from ..core.rules import step as core_step
 from ..core.state import GameState
 from ..layouts import load
+from ..layouts.procedural import generate, is_spec, parse_spec
 from ..visibility import (
     USER_VIEW,
     SeenObject,
@@ -38,8 +40,13 @@ from ..visibility import (
     observe,
 )
 from .encoding import GridEncoder, SymbolicEncoder, symbolic_space
+from .masks import action_mask as legal_mask
 
 OBS_TYPES = ("grid", "symbolic")
+#: ``infos`` options: ``full`` (every key below) or ``small`` (plain numbers and the mask).
+INFO_MODES = ("full", "small")
+#: ``action_mask`` options: ``ones`` (every action allowed) or ``legal`` (``envs.masks``).
+MASK_MODES = ("ones", "legal")
 RENDER_MODES = ("human", "rgb_array")
 #: Events after which the number of soups that can still be delivered may have changed.
 SUPPLY_EVENTS = frozenset({"potted", "cook_start", "plated", "delivered"})
@@ -84,12 +91,16 @@ class OvercookedPOParallelEnv(ParallelEnv):
         (ticks). Then ``agents`` is empty until ``reset``.
 
     Infos:
-        ``infos[agent]`` has exactly: ``action_mask`` (int8 (6,) ones), ``visible_mask``
+        ``infos[agent]`` has exactly: ``action_mask`` (int8 (6,); ones unless
+        ``action_mask="legal"``), ``visible_mask``
         ((height, width) bool, the same array as the Observation's mask), ``events`` (the tick's
         ``core.Event`` list), ``symbolic`` (the agent's ``visibility.Observation``),
         ``agent_index``, ``state`` (the true ``GameState``, for oracle policies and evaluation),
         ``layout``, ``sparse_reward``, ``shaped_reward``. Every array in the observations and
-        infos is new on every call (nothing aliases data returned earlier).
+        infos is new on every call (nothing aliases data returned earlier). ``infos="small"``
+        keeps only ``action_mask``, ``agent_index``, ``timestep`` (ticks), ``sparse_reward``
+        and ``shaped_reward``: no Layout, GameState or event objects, for vector and
+        multiprocess envs.
 
     Arguments:
         layout: a built-in name, a path to a ``.kitchen``/``.layout`` file, or a ``Layout``.
@@ -101,6 +112,18 @@ class OvercookedPOParallelEnv(ParallelEnv):
         render_mode: None, ``"rgb_array"`` or ``"human"`` (pygame, the ``render`` extra;
             ``metadata["render_modes"]`` lists ``"human"`` only where pygame is installed).
         line_of_sight: switch on occlusion by the terrain for every view (like ``"D4+los"``).
+        infos: ``"full"`` (default) or ``"small"`` (see Infos).
+        action_mask: ``"ones"`` (default: every action allowed) or ``"legal"``: 0 for the
+            actions that change nothing (:mod:`overcooked_po.envs.masks`).
+        action_mask_in_obs: observations become a Dict ``{"observation": ..., "action_mask":
+            int8 (6,)}`` (for MaskablePPO / RLlib); implies ``action_mask="legal"``.
+        render_cell_px: pixels per cell of rendered frames (default 64).
+        resample_layout: with a ``"random:..."`` layout spec, draw a new kitchen of the same
+            size at every reset (seeded from ``np_random``); grid observations only.
+        layout_sampler: a callable ``rng -> Layout`` (or a layout name or spec) called at
+            every reset; its kitchens must have the first kitchen's size, players and spaces.
+        agent_id_channel: grid observations get one more channel, last, filled with the
+            agent's index (0 for agent_0, 1 for agent_1, ...), for policies shared by seats.
 
     ``reset(seed=..., options={"state": GameState})`` may start from a given state of the
     layout (checked by ``core.checks.check_state``). The game itself draws no random numbers;
@@ -125,7 +148,40 @@ class OvercookedPOParallelEnv(ParallelEnv):
         obs_type: str = "grid",
         render_mode: str | None = None,
         line_of_sight: bool = False,
+        *,
+        infos: str = "full",
+        action_mask: str = "ones",
+        action_mask_in_obs: bool = False,
+        render_cell_px: int = 64,
+        resample_layout: bool = False,
+        layout_sampler: Callable[[np.random.Generator], Any] | None = None,
+        agent_id_channel: bool = False,
     ) -> None:
+        if infos not in INFO_MODES:
+            raise OvercookedPOError(f"unknown infos {show(infos)}; valid: {', '.join(INFO_MODES)}")
+        if action_mask not in MASK_MODES:
+            raise OvercookedPOError(
+                f"unknown action_mask {show(action_mask)}; valid: {', '.join(MASK_MODES)}"
+            )
+        self._small_infos = infos == "small"
+        self._mask_in_obs = bool(action_mask_in_obs)
+        self._legal = action_mask == "legal" or self._mask_in_obs
+        #: Agents that get full infos even with ``infos="small"`` (partner policies).
+        self._full_agents: frozenset[str] = frozenset()
+        self._sampler = _sampler(layout, resample_layout, layout_sampler)
+        if self._sampler is not None and obs_type != "grid":
+            raise ObservationError(
+                "resample_layout / layout_sampler need obs_type='grid' (the symbolic space "
+                f"depends on the kitchen), got obs_type={show(obs_type)}"
+            )
+        if agent_id_channel is not True and agent_id_channel is not False:
+            raise ObservationError(f"agent_id_channel {show(agent_id_channel)} must be True or "
+                                   "False")
+        if agent_id_channel and obs_type != "grid":
+            raise ObservationError("agent_id_channel needs obs_type='grid', got obs_type="
+                                   f"{show(obs_type)}")
+        self._agent_id = agent_id_channel
+        self._horizon_arg = horizon
         base = load(layout)
         if horizon is not None:
             base = base.replace(horizon=horizon)  # checked like every layout setting
@@ -144,6 +200,10 @@ class OvercookedPOParallelEnv(ParallelEnv):
             import_pygame()  # without pygame: an error that says how to install it
         modes = render_modes()
         self.render_mode = render_mode
+        from ..render.kitchen import check_cell_px
+
+        self._cell_px = check_cell_px(render_cell_px, "render_cell_px")
+        self._score = 0.0
         self.metadata = {**type(self).metadata, "render_fps": base.fps, "render_modes": modes}
         self.possible_agents: list[str] = [f"agent_{i}" for i in range(base.n_players)]
         self.agents: list[str] = []
@@ -158,6 +218,25 @@ class OvercookedPOParallelEnv(ParallelEnv):
             else symbolic_space(base, self.horizon)
             for a in self.possible_agents
         }
+        self._inner_space = self.observation_spaces[self.possible_agents[0]]
+        if agent_id_channel:
+            n = base.n_players
+            self._id_planes = [np.full((1, *base.shape), i, np.float32) for i in range(n)]
+            box = self._inner_space
+            self.observation_spaces = {
+                a: gymnasium.spaces.Box(
+                    np.concatenate([box.low, np.zeros((1, *base.shape), np.float32)]),
+                    np.concatenate([box.high, np.full((1, *base.shape), n - 1, np.float32)]),
+                    dtype=np.float32,
+                )
+                for a in self.possible_agents
+            }
+        if self._mask_in_obs:
+            mask_space = gymnasium.spaces.Box(0, 1, (N_ACTIONS,), np.int8)
+            self.observation_spaces = {
+                a: gymnasium.spaces.Dict({"observation": space, "action_mask": mask_space})
+                for a, space in self.observation_spaces.items()
+            }
         self.action_spaces = {a: gymnasium.spaces.Discrete(N_ACTIONS) for a in self.possible_agents}
         self.state_space = self._grid.state_space()
         self.np_random = np.random.default_rng()
@@ -224,14 +303,43 @@ class OvercookedPOParallelEnv(ParallelEnv):
         """
         seed = check_seed(seed)
         state = self.start_state(options)
-        if seed is not None:
-            self.np_random = np.random.default_rng(seed)
+        rng = self.np_random if seed is None else np.random.default_rng(seed)
+        sampled = None
+        if self._sampler is not None and (options is None or options.get("state") is None):
+            sampled = self._sampled_layout(self._sampler(rng))
+        self.np_random = rng
+        if sampled is not None:
+            self.layout, self.horizon, self._grid = sampled
+            self._loose_source = None
+            self.set_views(self.views)
+            state = self.layout.initial_state()
         self._state = state
+        self._score = 0.0
         self._loose_source = None
         self._deliverable = deliverable_soups(self.layout, state)
         self.agents = list(self.possible_agents)
         zeros = [0.0] * self.layout.n_players
         return self._observe([], zeros, zeros)
+
+    def _sampled_layout(self, layout: Any) -> tuple[Layout, int, GridEncoder]:
+        """A sampled kitchen, its horizon and encoder; raises ``LayoutError`` unless it keeps
+        the size, players and observation space."""
+        new = load(layout)
+        if self._horizon_arg is not None:
+            new = new.replace(horizon=self._horizon_arg)
+        if new.shape != self.layout.shape or new.n_players != self.layout.n_players:
+            raise LayoutError(
+                f"sampled layout {new.name!r} is {new.width}x{new.height} with {new.n_players} "
+                f"players; every kitchen of this env must be {self.layout.width}x"
+                f"{self.layout.height} with {self.layout.n_players} players"
+            )
+        grid = GridEncoder(new, new.horizon)
+        if grid.observation_space() != self._inner_space:
+            raise LayoutError(
+                f"sampled layout {new.name!r} changes the observation space (other "
+                "max_ingredients or cook times); keep those settings fixed"
+            )
+        return new, new.horizon, grid
 
     def start_state(self, options: Mapping[str, Any] | None) -> GameState:
         """The state ``reset(options=options)`` starts from (a copy of ``options["state"]`` or
@@ -295,6 +403,7 @@ class OvercookedPOParallelEnv(ParallelEnv):
         else:
             sparse = shaped = [0.0] * n
         team = float(sum(sparse))
+        self._score += team
         terminated = self._deliverable == 0
         truncated = state.timestep >= self.horizon
         obs, infos = self._observe(events, sparse, shaped)
@@ -371,16 +480,34 @@ class OvercookedPOParallelEnv(ParallelEnv):
         t = state.timestep
         obs: dict[str, Any] = {}
         infos: dict[str, dict[str, Any]] = {}
+        small = self._full_agents if self._small_infos else None
+        legal, in_obs, agent_id = self._legal, self._mask_in_obs, self._agent_id
         for i, agent in enumerate(self.possible_agents):
             p = state.players[i]
             mask = self._tables[i].mask(p.position, p.orientation).copy()
-            seen = make_observation(layout, t, i, self._views[i], players, self._loose, mask)
+            full = small is None or agent in small
+            if full or symbolic is not None:
+                seen = make_observation(layout, t, i, self._views[i], players, self._loose, mask)
             if symbolic is None:
                 obs[agent] = grid.encode_masked(t, players, self._layer, mask, i)
+                if agent_id:
+                    obs[agent] = np.concatenate([obs[agent], self._id_planes[i]])
             else:
                 obs[agent] = symbolic.encode(seen, i)
+            allowed = legal_mask(layout, state, i) if legal else _ACTION_MASK.copy()
+            if in_obs:
+                obs[agent] = {"observation": obs[agent], "action_mask": allowed.copy()}
+            if not full:
+                infos[agent] = {
+                    "action_mask": allowed,
+                    "agent_index": i,
+                    "timestep": t,
+                    "sparse_reward": float(sparse[i]),
+                    "shaped_reward": float(shaped[i]),
+                }
+                continue
             infos[agent] = {
-                "action_mask": _ACTION_MASK.copy(),
+                "action_mask": allowed,
                 "visible_mask": mask,
                 "events": list(events),
                 "symbolic": seen,
@@ -407,8 +534,10 @@ class OvercookedPOParallelEnv(ParallelEnv):
         return self._grid.encode(observe(self.layout, state, None, "full"), 0, visibility=False)
 
     def render(self) -> np.ndarray | None:
-        """``rgb_array``: an ``(height * tile, width * tile, 3)`` uint8 picture of the world with
-        every agent's view; ``human``: show it in a pygame window. None without a render mode."""
+        """``rgb_array``: a uint8 ``(header + height * render_cell_px + legend, width *
+        render_cell_px, 3)`` frame (:func:`~overcooked_po.render.draw_frame`: tick, score and
+        time, the world with every agent's view, A0/A1 labels, a legend); ``human``: show it in
+        a pygame window. None without a render mode."""
         if self.render_mode is None:
             gymnasium.logger.warn(
                 "render() called without a render_mode; pass render_mode='rgb_array' or 'human'"
@@ -421,7 +550,8 @@ class OvercookedPOParallelEnv(ParallelEnv):
             table.mask(p.position, p.orientation)
             for table, p in zip(self._tables, state.players, strict=True)
         ]
-        frame = rendering.draw_world(self.layout, state, masks=masks, views=self._views)
+        frame = rendering.draw_frame(self.layout, state, masks=masks, cell_px=self._cell_px,
+                                     score=self._score)
         if self.render_mode == "rgb_array":
             return frame
         if self._window is None:
@@ -494,6 +624,33 @@ def check_seed(seed: Any) -> int | None:
     )
 
 
+def _sampler(layout: Any, resample: bool, sampler: Any) -> Callable[[Any], Any] | None:
+    """The per-reset layout sampler of the ``resample_layout`` / ``layout_sampler`` options."""
+    if sampler is not None:
+        if resample:
+            raise LayoutError("give resample_layout=True or a layout_sampler, not both")
+        if not callable(sampler):
+            raise LayoutError(f"layout_sampler {show(sampler)} must be a callable rng -> Layout")
+        return sampler
+    if resample is not True and resample is not False:
+        raise LayoutError(f"resample_layout {show(resample)} must be True or False")
+    if not resample:
+        return None
+    if not is_spec(layout):
+        raise LayoutError(
+            f"resample_layout=True needs a generated kitchen spec such as "
+            f"'random:width=7,height=5', got layout {show(layout)}; pass a layout_sampler "
+            "callable for other kitchens"
+        )
+    args = parse_spec(layout)
+    args.pop("seed", None)
+
+    def draw(rng: np.random.Generator) -> Layout:
+        return generate(int(rng.integers(2**63)), **args)
+
+    return draw
+
+
 def render_modes() -> list[str]:
     """The render modes this install supports: ``"human"`` needs pygame (the ``render``
     extra), ``"rgb_array"`` numpy only."""
@@ -511,9 +668,13 @@ def parallel_env(
     obs_type: str = "grid",
     render_mode: str | None = None,
     line_of_sight: bool = False,
+    **options: Any,
 ) -> OvercookedPOParallelEnv:
-    """The PettingZoo ParallelEnv (see :class:`OvercookedPOParallelEnv` for the arguments)."""
-    return OvercookedPOParallelEnv(layout, views, horizon, obs_type, render_mode, line_of_sight)
+    """The PettingZoo ParallelEnv (see :class:`OvercookedPOParallelEnv` for the arguments;
+    ``options``: its keyword-only ones, ``infos``, ``action_mask``, ...)."""
+    return OvercookedPOParallelEnv(
+        layout, views, horizon, obs_type, render_mode, line_of_sight, **options
+    )
 
 
 def env(**kwargs: Any):

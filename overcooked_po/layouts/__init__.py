@@ -28,6 +28,7 @@ from typing import Any
 from ..core.errors import LayoutError
 from ..core.layout import Layout, LongNumber, SettingError, located, make_layout
 from ..core.state import EAST, NORTH, SOUTH, WEST
+from .procedural import from_spec, generate, is_spec
 
 LAYOUT_DIR = Path(__file__).resolve().parent
 FACINGS = {"N": NORTH, "S": SOUTH, "E": EAST, "W": WEST}
@@ -187,13 +188,16 @@ _load_builtin = cache(_read_file)
 
 
 def load(name_or_path: str | os.PathLike | Layout, **overrides: Any) -> Layout:
-    """A layout by built-in name, alias, or path to a ``.kitchen`` / ``.layout`` file.
+    """A layout by built-in name, alias, path to a ``.kitchen`` / ``.layout`` file, or a
+    generated kitchen's spec ``random:seed=3,width=7,height=5`` (see :mod:`.procedural`).
 
     ``overrides`` change settings (``horizon=400``, ``auto_cook=True``, ``cook_time=20``, ...).
     An unknown name raises ``LayoutError`` listing the known ones.
     """
     if isinstance(name_or_path, Layout):
         layout = name_or_path
+    elif is_spec(name_or_path):
+        layout = from_spec(name_or_path)
     else:
         key = str(name_or_path)
         files = _builtin_files()
@@ -212,12 +216,13 @@ def load(name_or_path: str | os.PathLike | Layout, **overrides: Any) -> Layout:
                 alias_list = ", ".join(f"{a} ({n})" for a, n in aliases().items())
                 raise LayoutError(
                     f"unknown layout {key!r}; built-in layouts: {known}; aliases: {alias_list}; "
-                    "or give a path to a .kitchen or .layout file"
+                    "or give a path to a .kitchen or .layout file, or a generated kitchen's spec "
+                    "such as 'random:seed=3,width=7,height=5'"
                 )
     return layout.replace(**overrides) if overrides else layout
 
 
 __all__ = [
-    "CLASSIC", "GRADED", "KITCHEN_KEYS", "LAYOUT_DIR", "aliases", "load", "names", "parse_kitchen",
-    "read_text",
+    "CLASSIC", "GRADED", "KITCHEN_KEYS", "LAYOUT_DIR", "aliases", "generate", "load", "names",
+    "parse_kitchen", "read_text",
 ]
