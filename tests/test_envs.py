@@ -390,8 +390,13 @@ def test_rgb_array_render():
     frame = env.render()
     h, w = env.layout.shape
     assert frame.dtype == np.uint8 and frame.ndim == 3 and frame.shape[2] == 3
-    tile = frame.shape[0] // h
-    assert frame.shape[:2] == (h * tile, w * tile)
+    # 64 px a cell by default, a header and a legend around the kitchen
+    assert frame.shape[1] == w * 64 and frame.shape[0] > h * 64 + 20
+    big = overcooked_po.parallel_env("RSMM3", render_mode="rgb_array", render_cell_px=80)
+    big.reset(seed=0)
+    assert big.render().shape[1] == w * 80
+    with pytest.raises(overcooked_po.core.OvercookedPOError, match="render_cell_px 2 must be"):
+        overcooked_po.parallel_env("RSMM3", render_mode="rgb_array", render_cell_px=2)
     with pytest.warns(UserWarning, match="render_mode"):
         assert overcooked_po.parallel_env("RSMM3").render() is None
 

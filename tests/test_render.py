@@ -16,7 +16,14 @@ import pytest
 import overcooked_po
 from overcooked_po import layouts
 from overcooked_po.core import GameState, Obj, OvercookedPOError, Player, StateError, ViewError
-from overcooked_po.render import DEFAULT_COLORS, agent_color, draw_world, save_png
+from overcooked_po.render import (
+    AGENT_COLORS,
+    DEFAULT_COLORS,
+    agent_color,
+    draw_frame,
+    draw_world,
+    save_png,
+)
 from overcooked_po.visibility import visible_mask
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -93,7 +100,7 @@ def test_agent_colours_robot_blue_human_orange():
     assert agent_color(0, {"agent_0": (1, 2, 3)}) == (1, 2, 3)
 
 
-def test_view_shading_tints_inside_mask_only(rsmm3):
+def test_view_keeps_inside_bright_dims_outside_and_outlines_in_agent_colour(rsmm3):
     state = rsmm3.initial_state()
     p = state.players[0]  # (5, 3) facing south
     mask = visible_mask("O3", p.position, p.orientation, rsmm3.shape)
@@ -101,25 +108,64 @@ def test_view_shading_tints_inside_mask_only(rsmm3):
     assert mask[inside[1], inside[0]] and not mask[outside[1], outside[0]]
     plain = draw_world(rsmm3, state)
     shaded = draw_world(rsmm3, state, masks=[mask, None])
-    before = cell(plain, inside).astype(int).mean(axis=(0, 1))
-    after = cell(shaded, inside).astype(int).mean(axis=(0, 1))
-    assert after[2] - after[0] > before[2] - before[0] + 20  # bluer
-    assert np.array_equal(cell(plain, outside), cell(shaded, outside))
+    # the interior of a cell in the view is drawn exactly as without any view
+    b = T // 16
+    assert np.array_equal(cell(shaded, inside)[b:-b, b:-b], cell(plain, inside)[b:-b, b:-b])
+    # outside every view: darker, same hue
+    dark = cell(shaded, outside).astype(int).mean()
+    assert dark < 0.7 * cell(plain, outside).astype(int).mean()
+    # the view's border is drawn in the robot's blue
+    left = int(np.nonzero(mask.any(axis=0))[0][0])  # the view's leftmost column
+    edge_cell = (left, int(np.nonzero(mask[:, left])[0][0]))
+    assert tuple(cell(shaded, edge_cell)[T // 2, 0]) == AGENT_COLORS[0]
     # masks computed from views, or given by agent name, draw the same picture
     assert np.array_equal(shaded, draw_world(rsmm3, state, views=["O3", None]))
     assert np.array_equal(shaded, draw_world(rsmm3, state, masks={"agent_0": mask}))
 
 
-def test_human_view_is_tinted_orange(rsmm3):
+def test_human_view_is_outlined_orange(rsmm3):
     state = rsmm3.initial_state()
     p = state.players[1]  # (7, 3) facing south
-    target = (7, 2)
+    mask = visible_mask("O2", p.position, p.orientation, rsmm3.shape)
     frame = draw_world(rsmm3, state, views={"agent_1": "O2"})
-    plain = draw_world(rsmm3, state)
-    before = cell(plain, target).astype(int).mean(axis=(0, 1))
-    after = cell(frame, target).astype(int).mean(axis=(0, 1))
-    assert visible_mask("O2", p.position, p.orientation, rsmm3.shape)[2, 7]
-    assert after[0] - after[2] > before[0] - before[2] + 20  # more orange
+    ys, xs = np.nonzero(mask)
+    top = (int(xs[ys == ys.min()][0]), int(ys.min()))
+    assert tuple(cell(frame, top)[0, T // 2]) == AGENT_COLORS[1]
+
+
+def test_frame_has_header_labels_legend_and_64_px_cells(rsmm3):
+    state = rsmm3.initial_state()
+    frame = draw_frame(rsmm3, state, views=["V3", "D4"], score=20)
+    world = draw_world(rsmm3, state, views=["V3", "D4"], tile=64)
+    h, w = rsmm3.shape
+    assert frame.dtype == np.uint8 and frame.shape[1] == w * 64
+    top = next(y for y in range(frame.shape[0]) if np.array_equal(frame[y], world[0]))
+    assert top > 10  # a header above the kitchen
+    bottom = top + h * 64
+    assert frame.shape[0] > bottom + 10  # a legend below it
+    assert frame.shape[1] == draw_frame(rsmm3, state, cell_px=80).shape[1] * 64 // 80
+    # header text changes with the tick and the score
+    later = state.copy()
+    later.timestep = 25
+    assert not np.array_equal(frame[:top], draw_frame(rsmm3, later, views=["V3", "D4"],
+                                                      score=20)[:top])
+    assert not np.array_equal(frame[:top], draw_frame(rsmm3, state, views=["V3", "D4"],
+                                                      score=40)[:top])
+    # the A0 / A1 labels: white text in each agent's cell, not in the plain world
+    for p in state.players:
+        x, y = p.position
+        got = frame[top + y * 64: top + (y + 1) * 64, x * 64: (x + 1) * 64]
+        assert (got == 255).all(axis=2).sum() > 20
+        assert not np.array_equal(got, cell(world, p.position, 64))
+    # the legend has a swatch in each agent's colour
+    legend = frame[bottom:]
+    for c in AGENT_COLORS[:2]:
+        assert (legend == np.array(c, np.uint8)).all(axis=2).sum() > 50
+
+
+def test_frame_bad_cell_px_names_the_value(rsmm3):
+    with pytest.raises(OvercookedPOError, match="cell_px 3 must be an integer >= 4"):
+        draw_frame(rsmm3, rsmm3.initial_state(), cell_px=3)
 
 
 def test_cook_progress_bar_grows_then_turns_ready(rsmm3):

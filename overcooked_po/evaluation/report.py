@@ -7,17 +7,23 @@ Figures written to the output folder:
 * ``pred_vs_participants.png``: ``pred`` against the participants per layout, per tracker, at
   the full view;
 * ``views.png``: scores across robot views with 95 % intervals: robot vs truth, pred vs
-  participants (per tracker) and each model vs participants;
+  participants (per tracker) and each model vs participants; views grouped by shape (O, D, V)
+  and ordered by radius, as on every view axis;
 * ``models.png``: model-vs-model bars per robot view;
 * ``confusion_<source>.png``: per question category, the participants' options against the
-  truth's or a model's (at the full view), as heatmaps of counts;
+  truth's or a model's (at the full view), as heatmaps of counts with a colour bar;
 * ``tmm_hai_views.png`` (with the ``tmm-hai-shared`` model): agreement by robot view of the
   study software, each defect fixed alone, and the LP models.
+
+``report.md`` opens with where the data came from; its detail tables are CSV files beside it
+(:data:`CSV_FILES`: means per view, every paired and unpaired test, confusion counts).
 """
 
 from __future__ import annotations
 
+import csv
 import io
+import json
 import math
 import re
 from collections.abc import Sequence
@@ -28,14 +34,17 @@ import numpy as np
 
 from ..sa import QUESTIONS
 from .output import write_atomic
-from .stats import PAPER, Stat, Summary, TTest, category_options, ttest
+from .stats import PAPER, PairedTest, Stat, Summary, category_options, ttest
 
 __all__ = [
-    "FIGURES", "headline", "terminal_summary", "tmm_hai_section", "write_figures", "write_report",
+    "CSV_FILES", "FIGURES", "data_source", "headline", "terminal_summary", "tmm_hai_section",
+    "write_figures", "write_report",
 ]
 
 #: The figures every report has (confusion tables come one per source on top).
 FIGURES = ("participants_vs_true.png", "pred_vs_participants.png", "views.png", "models.png")
+#: The detail tables written beside ``report.md``.
+CSV_FILES = ("views.csv", "tests_paired.csv", "tests_paper.csv", "confusion.csv")
 
 
 def _f(x: float, digits: int = 3) -> str:
@@ -82,6 +91,31 @@ def _boxes(ax, groups: Sequence[Sequence[float]], positions: Sequence[float], wi
                        zorder=3)
 
 
+def view_positions(views: Sequence[str]) -> tuple[list[str], np.ndarray]:
+    """The views grouped by shape (full, O, D, V, others) and ordered by radius, and their x
+    positions (a gap of one slot between shape groups)."""
+    def key(v: str) -> tuple:
+        m = re.fullmatch(r"([ODV])(\d+)(.*)", v)
+        if v == "full":
+            return (0, 0, "")
+        return (1 + "ODV".index(m[1]), int(m[2]), m[3]) if m else (4, 0, v)
+
+    order = sorted(views, key=key)
+    x, pos, last = 0.0, [], None
+    for v in order:
+        group = key(v)[0]
+        if last is not None and group != last:
+            x += 1.0
+        pos.append(x)
+        x, last = x + 1.0, group
+    return order, np.array(pos)
+
+
+def _rc() -> dict[str, Any]:
+    return {"font.size": 9, "axes.titlesize": 10, "axes.labelsize": 9, "xtick.labelsize": 8,
+            "ytick.labelsize": 8, "legend.fontsize": 8}
+
+
 _COLORS = ("tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple", "tab:brown",
            "tab:pink", "tab:olive")
 
@@ -96,7 +130,7 @@ def write_figures(s: Summary, out: str | Path) -> list[Path]:
     def save(fig, name: str) -> None:
         fig.tight_layout()
         png = io.BytesIO()
-        fig.savefig(png, dpi=110, format="png")
+        fig.savefig(png, dpi=200, format="png")
         plt.close(fig)
         paths.append(write_atomic(out / name, png.getvalue()))
 
@@ -105,6 +139,7 @@ def write_figures(s: Summary, out: str | Path) -> list[Path]:
     _boxes(ax, [s.round_scores("participant_vs_true", lay) for lay in s.layouts], x, 0.5,
            _COLORS[0], s.seed)
     ax.set_xticks(x, s.layouts)
+    ax.set_xlabel("kitchen (layout)")
     ax.set_ylim(-0.05, 1.05)
     ax.set_ylabel("mean SA score per participant")
     ax.set_title("Participants vs truth")
@@ -120,6 +155,7 @@ def write_figures(s: Summary, out: str | Path) -> list[Path]:
                s.seed + k)
         ax.plot([], [], color=_COLORS[k % len(_COLORS)], lw=6, alpha=0.5, label=t)
     ax.set_xticks(x, s.layouts)
+    ax.set_xlabel("kitchen (layout)")
     ax.set_ylim(-0.05, 1.05)
     ax.set_ylabel("mean SA score per participant")
     ax.set_title(f"pred vs participants (robot view {s.reference})")
@@ -127,75 +163,84 @@ def write_figures(s: Summary, out: str | Path) -> list[Path]:
         ax.legend(title="tracker", fontsize=8)
     save(fig, FIGURES[1])
 
-    xv = np.arange(len(s.views))
-    panels = [("robot vs truth", [(t, s.stats_over("robot_vs_true", t)) for t in s.trackers]),
+    views, xv = view_positions(s.views)
+    panels = [("robot vs truth", [(t, [s.stat("robot_vs_true", v, t) for v in views])
+                                  for t in s.trackers]),
               ("pred vs participants",
-               [(t, s.stats_over("pred_vs_participant", t)) for t in s.trackers]),
+               [(t, [s.stat("pred_vs_participant", v, t) for v in views]) for t in s.trackers]),
               ("model vs participants",
-               [(m, [s.model_stat(v, m) for v in s.views]) for m in s.models])]
-    fig, axes = plt.subplots(1, 3, figsize=(max(10.0, 4.5 + 0.9 * len(s.views)), 4.2),
-                             sharey=True)
-    for ax, (title, lines) in zip(axes, panels, strict=True):
-        for k, (label, stats) in enumerate(lines):
+               [(m, [s.model_stat(v, m) for v in views]) for m in s.models])]
+    panels = [p for p in panels if p[1]] or [("no robot view scored", [])]
+    slots = xv[-1] + 1 if len(xv) else 1
+    with plt.rc_context(_rc()):
+        width = (0.6 + 0.16 * slots) * len(panels)
+        fig, axes = plt.subplots(1, len(panels), squeeze=False, sharey=True,
+                                 figsize=(min(7.0, max(5.0, width)), 2.9))
+        for ax, (title, lines) in zip(axes[0], panels, strict=True):
+            for k, (label, stats) in enumerate(lines):
+                mean = np.array([st.mean for st in stats])
+                err = np.array([[st.mean - st.lo for st in stats],
+                                [st.hi - st.mean for st in stats]])
+                ax.errorbar(xv + 0.15 * (k - (len(lines) - 1) / 2), mean, yerr=err,
+                            marker="o", ms=2.5, capsize=1.5, lw=1.0, elinewidth=0.8,
+                            label=label,
+                            color=_COLORS[k % len(_COLORS)])
+            ax.set_xticks(xv, views, rotation=90)
+            ax.set_title(title)
+            ax.set_xlabel("robot view")
+            ax.set_ylim(0, 1.05)
+            ax.grid(alpha=0.3)
+            if lines:
+                ax.legend(loc="best")
+        axes[0][0].set_ylabel("mean SA score\n(95% CI over participants)")
+        save(fig, FIGURES[2])
+
+        fig, ax = plt.subplots(figsize=(min(7.0, max(3.5, 1.0 + 0.1 * slots
+                                                     * max(len(s.models), 1))), 2.8))
+        width = 0.8 / max(len(s.models), 1)
+        for k, m in enumerate(s.models):
+            stats = [s.model_stat(v, m) for v in views]
             mean = np.array([st.mean for st in stats])
             err = np.array([[st.mean - st.lo for st in stats], [st.hi - st.mean for st in stats]])
-            ax.errorbar(xv + 0.08 * (k - (len(lines) - 1) / 2), mean, yerr=err, marker="o",
-                        ms=4, capsize=3, label=label, color=_COLORS[k % len(_COLORS)])
-        ax.set_xticks(xv, s.views, rotation=60, fontsize=8)
-        ax.set_title(title)
+            ax.bar(xv - 0.4 + width * (k + 0.5), mean, width * 0.95, yerr=err, capsize=1.5,
+                   label=m, color=_COLORS[k % len(_COLORS)])
+        ax.set_xticks(xv, views, rotation=90)
         ax.set_ylim(0, 1.05)
-        ax.grid(alpha=0.3)
-        if lines:
-            ax.legend(fontsize=8)
-    axes[0].set_ylabel("mean SA score (95% CI over participants)")
-    save(fig, FIGURES[2])
+        ax.set_xlabel("robot view (grouped by shape, by radius in cells)")
+        ax.set_ylabel("model vs participants\n(mean, 95% CI)")
+        ax.set_title("Models per robot view")
+        if s.models:
+            ax.legend(loc="upper right", ncols=min(len(s.models), 3))
+        else:
+            ax.text(0.5, 0.5, "no model scored", transform=ax.transAxes, ha="center")
+        save(fig, FIGURES[3])
 
-    fig, ax = plt.subplots(figsize=(max(6.0, 2 + 0.35 * len(s.views) * max(len(s.models), 1)),
-                                    4.0))
-    width = 0.8 / max(len(s.models), 1)
-    for k, m in enumerate(s.models):
-        stats = [s.model_stat(v, m) for v in s.views]
-        mean = np.array([st.mean for st in stats])
-        err = np.array([[st.mean - st.lo for st in stats], [st.hi - st.mean for st in stats]])
-        ax.bar(xv - 0.4 + width * (k + 0.5), mean, width * 0.95, yerr=err, capsize=2, label=m,
-               color=_COLORS[k % len(_COLORS)])
-    ax.set_xticks(xv, s.views, rotation=60, fontsize=8)
-    ax.set_ylim(0, 1.05)
-    ax.set_ylabel("model vs participants (95% CI)")
-    ax.set_title("Models per robot view")
-    if s.models:
-        ax.legend(fontsize=8)
-    save(fig, FIGURES[3])
-
-    for source in ["true", *s.models]:
-        categories = [q.id for q in QUESTIONS if (source, q.id) in s.confusion]
-        if not categories:
-            continue
-        cols = min(4, len(categories))
-        rows = math.ceil(len(categories) / cols)
-        fig, axes = plt.subplots(rows, cols, figsize=(4.2 * cols, 3.9 * rows), squeeze=False)
-        for ax in axes.flat[len(categories):]:
-            ax.axis("off")
-        for ax, qid in zip(axes.flat, categories, strict=False):
-            labels, matrix = confusion_matrix(s, source, qid)
-            ax.imshow(matrix, cmap="Blues")
-            for (i, j), c in np.ndenumerate(matrix):
-                if c:
-                    ax.text(j, i, str(c), ha="center", va="center", fontsize=7,
-                            color="white" if c > matrix.max() / 2 else "black")
-            ax.set_xticks(range(len(labels)), [_short(lab) for lab in labels], rotation=60,
-                          fontsize=6)
-            ax.set_yticks(range(len(labels)), [_short(lab) for lab in labels], fontsize=6)
-            ax.set_title(qid, fontsize=9)
-            ax.set_ylabel("participant", fontsize=7)
-            ax.set_xlabel(source if source == "true" else f"{source} ({s.reference})",
-                          fontsize=7)
-        save(fig, f"confusion_{_slug(source)}.png")
+        for source in ["true", *s.models]:
+            categories = [q.id for q in QUESTIONS if (source, q.id) in s.confusion]
+            if not categories:
+                continue
+            cols = min(2, len(categories))
+            rows = math.ceil(len(categories) / cols)
+            fig, axes = plt.subplots(rows, cols, figsize=(4.3 * cols, 3.7 * rows),
+                                     squeeze=False)
+            for ax in axes.flat[len(categories):]:
+                fig.delaxes(ax)
+            for ax, qid in zip(axes.flat, categories, strict=False):
+                labels, matrix = confusion_matrix(s, source, qid)
+                im = ax.imshow(matrix, cmap="Blues")
+                for (i, j), c in np.ndenumerate(matrix):
+                    if c:
+                        ax.text(j, i, str(c), ha="center", va="center", fontsize=8,
+                                color="white" if c > matrix.max() / 2 else "black")
+                ax.set_xticks(range(len(labels)), labels, rotation=45, ha="right")
+                ax.set_yticks(range(len(labels)), labels)
+                ax.set_title(qid)
+                ax.set_ylabel("participant's option")
+                ax.set_xlabel("truth's option" if source == "true"
+                              else f"{source}'s option (robot view {s.reference})")
+                fig.colorbar(im, ax=ax, shrink=0.8, label="answers")
+            save(fig, f"confusion_{_slug(source)}.png")
     return paths
-
-
-def _short(label: str, n: int = 16) -> str:
-    return label if len(label) <= n else label[:n - 1] + "."
 
 
 def confusion_matrix(s: Summary, source: str, question_id: str) -> tuple[list[str], np.ndarray]:
@@ -239,12 +284,34 @@ def view_table(s: Summary) -> tuple[list[str], list[list[str]]]:
     return header, rows
 
 
-def _test_rows(tests: Sequence[tuple[str, TTest]]) -> list[list[str]]:
-    return [[label, t.a, t.b, _f(t.mean_a), _f(t.mean_b), _f(t.t, 2), _p(t.p),
-             f"{t.n_a}/{t.n_b}"] for label, t in tests]
+_PAIRED_HEADER = ["mean a", "mean b", "b - a [95% CI]", "dz", "p t (Holm)", "p W (Holm)", "n"]
 
 
-_TEST_HEADER = ["condition", "a", "b", "mean a", "mean b", "t", "p", "n a/b"]
+def _paired_cells(t: PairedTest) -> list[str]:
+    if t.degenerate:
+        return [_f(t.mean_a), _f(t.mean_b), "0 (all pairs equal)", "-", "not testable",
+                "not testable", str(t.n)]
+    return [_f(t.mean_a), _f(t.mean_b), f"{t.diff:+.3f} [{t.lo:+.3f}, {t.hi:+.3f}]",
+            _f(t.dz, 2), _p(t.p_t_holm), _p(t.p_w_holm), str(t.n)]
+
+
+def _smallest(tests: Sequence[PairedTest]) -> PairedTest | None:
+    real = [t for t in tests if not math.isnan(t.p_t_holm)]
+    return min(real, key=lambda t: t.p_t_holm) if real else None
+
+
+def _paired_verdict(tests: Sequence[PairedTest], ref: str) -> str:
+    """One clause on a family of paired view tests."""
+    n_deg = sum(t.degenerate for t in tests)
+    n_sig = sum(t.significant for t in tests)
+    low = _smallest(tests)
+    text = f"{n_sig} of {len(tests)} reduced views differ from {ref} (paired t, Holm p < 0.05)"
+    if low is not None:
+        text += (f"; smallest Holm p = {_p(low.p_t_holm)} at {low.b} "
+                 f"(b - a = {low.diff:+.3f}, dz = {_f(low.dz, 2)})")
+    if n_deg:
+        text += f"; {n_deg} identical to {ref} for every participant (not testable)"
+    return text
 
 
 def headline(s: Summary) -> list[str]:
@@ -258,12 +325,9 @@ def headline(s: Summary) -> list[str]:
         st = s.stat("pred_vs_participant", ref, t)
         lines.append(f"pred ({t}) vs participants at {ref}: {_ci(st)}.")
     for t in s.trackers:
-        tests = [x for label, x in s.view_tests if label == f"pred ({t}) vs participant"]
+        tests = [x for label, x in s.paired_view_tests if label == f"pred ({t}) vs participant"]
         if tests:
-            low = min(tests, key=lambda x: x.p if not math.isnan(x.p) else 2)
-            n_sig = sum(x.significant for x in tests)
-            lines.append(f"pred ({t}): {n_sig} of {len(tests)} reduced views differ from {ref} "
-                         f"at p < 0.05 (smallest p = {_p(low.p)} at {low.b}).")
+            lines.append(f"pred ({t}): {_paired_verdict(tests, ref)}.")
     for m in s.models:
         st = s.model_stat(ref, m)
         lines.append(f"model {m} vs participants at {ref}: {_ci(st)}.")
@@ -280,12 +344,14 @@ def terminal_summary(s: Summary, problems: Sequence[Any] = (), usage: dict | Non
     out += ["", f"== Scores per robot view (full view: {s.reference}) =="]
     header, rows = view_table(s)
     out += _plain(header, rows)
-    if s.view_tests:
-        out += ["", f"== t-tests: {s.reference} vs each reduced view =="]
-        out += _plain(_TEST_HEADER, _test_rows(s.view_tests))
-    if s.model_tests:
-        out += ["", "== t-tests between models, per view =="]
-        out += _plain(_TEST_HEADER, _test_rows(s.model_tests))
+    if s.paired_view_tests:
+        out += ["", f"== paired tests: {s.reference} (a) vs each reduced view (b) =="]
+        out += _plain(["condition", "view", *_PAIRED_HEADER],
+                      [[label, t.b, *_paired_cells(t)] for label, t in s.paired_view_tests])
+    if s.paired_model_tests:
+        out += ["", "== paired tests between models, per view =="]
+        out += _plain(["view", "a", "b", *_PAIRED_HEADER],
+                      [[v, t.a, t.b, *_paired_cells(t)] for v, t in s.paired_model_tests])
     if usage:
         out += ["", "== LLM usage =="]
         for model, u in usage.items():
@@ -315,26 +381,108 @@ def _usage_text(u: dict[str, float]) -> str:
             f"tokens sent this run; {u.get('latency_s', 0):.1f} s summed request latency")
 
 
+def data_source(study: str, settings: dict[str, Any] | None = None) -> str:
+    """Where a study's data came from, from the manifest beside its files: ``study.json``
+    (simulated by this package), ``import.json`` (imported logs), else recorded episodes."""
+    folder = Path(study)
+    for name in ("study.json", "import.json"):
+        try:
+            meta = json.loads((folder / name).read_text())
+        except (OSError, ValueError):
+            continue
+        if not isinstance(meta, dict):
+            continue
+        if name == "import.json":
+            return f"imported from `{meta.get('source', '?')}` (`{name}`)"
+        cfg = meta.get("settings") or {}
+        return (f"simulated by this package (`{meta.get('simulator', '?')}` "
+                f"{meta.get('version', '')}): robot `{cfg.get('robot', '?')}` as A0 with view "
+                f"{cfg.get('robot_view', '?')}, simulated participants as A1 with view "
+                f"{cfg.get('user_view', '?')}, population `{meta.get('population', '?')}`, "
+                f"seed {cfg.get('seed', '?')} (`{name}`)")
+    if study.startswith("tmm-hai:"):
+        return f"imported from the tmm-hai logs `{study.removeprefix('tmm-hai:')}`"
+    return ("recorded episodes (the browser study or `overcooked_po.data.Recorder`; the folder "
+            "has no `study.json` or `import.json`)")
+
+
+def _csv(path: Path, header: Sequence[str], rows: Sequence[Sequence[Any]]) -> Path:
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(header)
+    w.writerows(rows)
+    return write_atomic(path, buf.getvalue())
+
+
+def _num(x: float) -> str:
+    return "" if x is None or math.isnan(x) else f"{x:.6g}"
+
+
+def write_csvs(s: Summary, out: str | Path) -> list[Path]:
+    """The detail tables (:data:`CSV_FILES`) beside ``report.md``, each atomically."""
+    out = Path(out)
+    paths = []
+    header, rows = view_table(s)
+    paths.append(_csv(out / CSV_FILES[0], header, rows))
+    paired = [("view", label, t) for label, t in s.paired_view_tests]
+    paired += [("model", v, t) for v, t in s.paired_model_tests]
+    paired += [("tracker", v, t) for v, t in s.paired_tracker_tests]
+    paths.append(_csv(out / CSV_FILES[1], [
+        "family", "condition_or_view", "a", "b", "n", "mean_a", "mean_b", "diff_b_minus_a",
+        "diff_ci_lo", "diff_ci_hi", "dz", "t", "p_t", "p_t_holm", "w", "p_w", "p_w_holm",
+        "degenerate"], [
+        [fam, key, t.a, t.b, t.n, _num(t.mean_a), _num(t.mean_b), _num(t.diff), _num(t.lo),
+         _num(t.hi), _num(t.dz), _num(t.t), _num(t.p_t), _num(t.p_t_holm), _num(t.w),
+         _num(t.p_w), _num(t.p_w_holm), int(t.degenerate)] for fam, key, t in paired]))
+    unpaired = [("view", label, t) for label, t in s.view_tests]
+    unpaired += [("model", v, t) for v, t in s.model_tests]
+    unpaired += [("tracker", v, t) for v, t in s.tracker_tests]
+    paths.append(_csv(out / CSV_FILES[2], [
+        "family", "condition_or_view", "a", "b", "n_a", "n_b", "mean_a", "mean_b", "t", "p"], [
+        [fam, key, t.a, t.b, t.n_a, t.n_b, _num(t.mean_a), _num(t.mean_b), _num(t.t),
+         _num(t.p)] for fam, key, t in unpaired]))
+    rows = []
+    for source in ["true", *s.models]:
+        for q in QUESTIONS:
+            if (source, q.id) in s.confusion:
+                labels, m = confusion_matrix(s, source, q.id)
+                rows += [[source, q.id, labels[i], labels[j], int(m[i, j])]
+                         for i, j in zip(*np.nonzero(m), strict=True)]
+    paths.append(_csv(out / CSV_FILES[3], ["source", "question_id", "participant_option",
+                                           "source_option", "count"], rows))
+    return paths
+
+
 def write_report(s: Summary, out: str | Path, figures: Sequence[Path], *,
                  study: str, settings: dict[str, Any], problems: Sequence[Any] = (),
                  usage: dict | None = None, timing: str = "") -> Path:
-    """Write ``report.md`` into ``out`` (figures embedded by relative path), atomically; its
-    path."""
+    """Write ``report.md`` into ``out`` (figures embedded by relative path) and the detail
+    tables :data:`CSV_FILES` beside it, atomically; the report's path."""
     out = Path(out)
     ref = s.reference
+    write_csvs(s, out)
+    observation = settings.get("observation") or "paper"
     L = [f"# Belief-model evaluation on `{study}`", ""]
-    L += [f"{len(s.participants)} participants, {len(s.layouts)} layouts "
-          f"({', '.join(s.layouts)}), {s.n_answers} scored SA answers. Robot views: "
-          f"{', '.join(s.views)}; user view {settings.get('user_view')}; trackers: "
-          f"{', '.join(s.trackers)}; models: {', '.join(s.models)}. The full-view condition is "
-          f"**{ref}**.", ""]
-    L += ["Every mean is over participants (each participant's mean over their answers in "
-          "that condition); brackets are 95 % bootstrap intervals (seed "
-          f"{s.seed}); t-tests are two-sample (`scipy.stats.ttest_ind`) on per-participant "
-          "scores. `pred` vs participants scores the participant's option against the fact "
-          "behind `pred`'s LP answer (RULES §5); models are scored option against option "
-          "(see `overcooked_po.evaluation.models.option_score`), so every model is graded the "
-          "same way.", ""]
+    L += ["## Data", "",
+          f"- Source: {data_source(study, settings)}.",
+          f"- {len(s.participants)} participants, {len(s.layouts)} layouts "
+          f"({', '.join(s.layouts)}), {s.n_answers} scored SA answers.",
+          f"- Observation model: `{observation}`.",
+          f"- Compared: trackers {', '.join(f'`{t}`' for t in s.trackers) or 'none'}; models "
+          f"{', '.join(f'`{m}`' for m in s.models) or 'none'}; robot views "
+          f"{', '.join(s.views)} (reference **{ref}**); user view "
+          f"{settings.get('user_view')}.",
+          "- Statistics: every mean is over participants (each participant's mean over their "
+          f"answers in that condition); brackets are 95 % bootstrap intervals (seed {s.seed}). "
+          "Views, trackers and models are compared within participants: paired t-test and "
+          "Wilcoxon signed-rank test, Holm-corrected across the views compared, with Cohen's "
+          "dz and the paired difference b - a. A comparison where every participant scores "
+          "the same in both conditions is reported as not testable.",
+          "- `pred` vs participants scores the participant's option against the fact behind "
+          "`pred`'s LP answer (RULES §5); models are scored option against option "
+          "(`overcooked_po.evaluation.models.option_score`).",
+          f"- Details beside this file: {', '.join(f'`{c}`' for c in CSV_FILES)} and "
+          "`scores.csv`.", ""]
     L += ["## Headline", ""] + [f"- {line}" for line in headline(s)] + [""]
 
     L += ["## Participants vs truth", ""]
@@ -364,8 +512,6 @@ def write_report(s: Summary, out: str | Path, figures: Sequence[Path], *,
     L += _histogram(s)
 
     L += ["## H2: does agreement drop with the robot's view?", ""]
-    header, rows = view_table(s)
-    L += _table(header, rows) + ["", f"![scores across views]({FIGURES[2]})", ""]
     for t in s.trackers:
         for cmp, what in (("robot_vs_true", "`robot` vs truth"),
                           ("pred_vs_participant", "`pred` vs participants")):
@@ -378,30 +524,37 @@ def write_report(s: Summary, out: str | Path, figures: Sequence[Path], *,
             L.append(f"- {what} ({t}): " + (
                 f"the same at every robot view ({_f(known[hi_v])})" if spread < 1e-9 else
                 f"from {_f(known[lo_v])} ({lo_v}) to {_f(known[hi_v])} ({hi_v})") + ".")
-    L.append("")
+    for t in s.trackers:
+        tests = [x for label, x in s.paired_view_tests if label == f"pred ({t}) vs participant"]
+        if tests:
+            L.append(f"- `pred` ({t}) vs participants: {_paired_verdict(tests, ref)}.")
+    L += ["", f"![scores across views]({FIGURES[2]})", ""]
+    if s.paired_view_tests:
+        L += [f"Paired tests per participant, {ref} (a) against each reduced view (b); the "
+              f"means per view are in `{CSV_FILES[0]}`:", ""]
+        L += _table(["condition", "view", *_PAIRED_HEADER],
+                    [[label, t.b, *_paired_cells(t)] for label, t in s.paired_view_tests])
+        L.append("")
     if s.view_tests:
-        L += [f"Two-sample t-tests, {ref} against each reduced view:", ""]
-        L += _table(_TEST_HEADER, _test_rows(s.view_tests)) + [""]
         for t in s.trackers:
             tests = [x for label, x in s.view_tests if label == f"pred ({t}) vs participant"]
             below = [x.b for x in tests if not math.isnan(x.p) and x.p <= PAPER["view_drop_p"]]
-            L.append(f"- `pred` ({t}): p <= {PAPER['view_drop_p']} for "
-                     f"{len(below)} of {len(tests)} reduced views"
+            L.append(f"- As in the paper (two-sample `scipy.stats.ttest_ind`, unpaired), "
+                     f"`pred` ({t}): p <= {PAPER['view_drop_p']} for {len(below)} of "
+                     f"{len(tests)} reduced views"
                      f"{' (' + ', '.join(below) + ')' if below else ''}; the paper found no "
                      f"significant drop from full to low view (p > {PAPER['view_drop_p']}).")
-        L.append("")
+        L += [f"  Every unpaired test is in `{CSV_FILES[2]}`.", ""]
 
     if len(s.trackers) > 1 or len(s.models) > 1:
         L += ["## Models compared", ""]
-        if s.tracker_tests:
-            L += ["`pred` vs participants, tracker against tracker, per view:", ""]
-            L += _table(["view", "a", "b", "mean a", "mean b", "t", "p", "n a/b"],
-                        [r for r in _test_rows(s.tracker_tests)]) + [""]
-            L += _tracker_verdict(s)
-        if s.model_tests:
-            L += ["Model against model (option vs participant's option), per view:", ""]
-            L += _table(["view", "a", "b", "mean a", "mean b", "t", "p", "n a/b"],
-                        _test_rows(s.model_tests)) + [""]
+        if s.paired_model_tests:
+            L += ["Model against model (option vs the participant's option), paired per "
+                  "participant, Holm-corrected across views:", ""]
+            L += _table(["view", "a", "b", *_PAIRED_HEADER],
+                        [[v, t.a, t.b, *_paired_cells(t)] for v, t in s.paired_model_tests])
+            L.append("")
+        L += _tracker_verdict(s)
         L += [f"![models per view]({FIGURES[3]})", ""]
 
     llm = [m for m in s.models if m == "llm"]
@@ -418,21 +571,14 @@ def write_report(s: Summary, out: str | Path, figures: Sequence[Path], *,
 
     L += tmm_hai_section(s, out)
 
-    L += ["## Confusion tables (participant's option: rows)", ""]
-    for source in ["true", *s.models]:
-        name = f"confusion_{_slug(source)}.png"
-        if not any(p.name == name for p in figures):
-            continue
-        title = "truth" if source == "true" else f"model {source} at {ref}"
-        L += [f"### {title}", "", f"![confusion {source}]({name})", ""]
-        for q in QUESTIONS:
-            if (source, q.id) not in s.confusion:
-                continue
-            labels, m = confusion_matrix(s, source, q.id)
-            keep = [i for i in range(len(labels)) if m[i].any() or m[:, i].any()]
-            L += [f"`{q.id}`", ""]
-            L += _table(["participant \\ " + source] + [labels[j] for j in keep],
-                        [[labels[i]] + [int(m[i, j]) for j in keep] for i in keep]) + [""]
+    confusions = [(source, f"confusion_{_slug(source)}.png") for source in ["true", *s.models]]
+    confusions = [(src, name) for src, name in confusions if any(p.name == name for p in figures)]
+    if confusions:
+        L += ["## Confusion matrices", "",
+              f"Participant's option (rows) against the truth's or a model's at {ref}; the "
+              f"counts are in `{CSV_FILES[3]}`.", ""]
+        for source, name in confusions:
+            L += [f"![confusion {source}]({name})", ""]
 
     if timing:
         L += ["## Run", "", timing, ""]
@@ -534,15 +680,20 @@ def tmm_hai_section(s: Summary, out: str | Path) -> list[str]:
 
 
 def _tracker_verdict(s: Summary) -> list[str]:
-    pairs = [(v, t) for v, t in s.tracker_tests if {t.a, t.b} == {"lp", "paper-lp"}]
+    pairs = [(v, t) for v, t in s.paired_tracker_tests if {t.a, t.b} == {"lp", "paper-lp"}]
     if not pairs:
         return []
-    diff = [(t.mean_a - t.mean_b) * (1 if t.a == "lp" else -1) for _, t in pairs]
+    diff = [t.diff * (1 if t.b == "lp" else -1) for _, t in pairs if not math.isnan(t.diff)]
+    if not diff:
+        return []
     sig = [v for v, t in pairs if t.significant]
-    return [f"- `lp` minus `paper-lp` (pred vs participants): mean difference "
-            f"{np.mean(diff):+.3f} across views (from {min(diff):+.3f} to {max(diff):+.3f}); "
-            f"significant (p < 0.05) at {len(sig)} of {len(pairs)} views"
-            f"{' (' + ', '.join(sig) + ')' if sig else ''}.", ""]
+    same = [v for v, t in pairs if t.degenerate]
+    return [f"- `lp` minus `paper-lp` (`pred` vs participants, paired per participant): "
+            f"mean difference {np.mean(diff):+.3f} across views (from {min(diff):+.3f} to "
+            f"{max(diff):+.3f}); significant (paired t, Holm p < 0.05) at {len(sig)} of "
+            f"{len(pairs)} views{' (' + ', '.join(sig) + ')' if sig else ''}"
+            f"{'; identical for every participant at ' + ', '.join(same) if same else ''}; "
+            f"per view in `{CSV_FILES[1]}`.", ""]
 
 
 def _histogram(s: Summary) -> list[str]:

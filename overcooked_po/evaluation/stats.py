@@ -3,8 +3,16 @@
 The unit of every mean, confidence interval and t-test is the participant: a participant's
 score in a condition is the mean over all their scored answers in it (all layouts), so each
 participant counts once whatever the number of questions they answered. Confidence intervals
-are 95 % percentile bootstraps over participants (seeded); t-tests are two-sample t-tests
-(``scipy.stats.ttest_ind``, equal variances, two-sided) as in the paper.
+are 95 % percentile bootstraps over participants (seeded).
+
+Robot views, trackers and models are within-participant factors, so the main tests are paired
+by participant (:func:`paired_test`): a paired t-test (``scipy.stats.ttest_rel``) and a
+Wilcoxon signed-rank test (``scipy.stats.wilcoxon``), both two-sided, Holm-corrected across
+the views compared (:func:`holm`), with Cohen's dz and the mean paired difference with its
+95 % bootstrap interval. A comparison whose paired differences are all zero is degenerate: it
+has no p-value and is left out of the Holm family. The paper's two-sample t-tests
+(``scipy.stats.ttest_ind``, equal variances, two-sided) are kept for reproduction ("as in the
+paper").
 """
 
 from __future__ import annotations
@@ -23,10 +31,13 @@ from .sweep import COLUMNS
 
 __all__ = [
     "PAPER",
+    "PairedTest",
     "Stat",
     "Summary",
     "TTest",
     "bootstrap_ci",
+    "holm",
+    "paired_test",
     "reference_view",
     "summarize",
     "ttest",
@@ -111,6 +122,96 @@ def ttest(a_label: str, a: Sequence[float], b_label: str, b: Sequence[float]) ->
                  len(a), len(b))
 
 
+class PairedTest(NamedTuple):
+    """A paired comparison of per-participant scores, ``b`` minus ``a`` over the ``n``
+    participants scored in both.
+
+    ``diff`` is the mean paired difference with its 95 % bootstrap interval ``lo``..``hi``;
+    ``dz`` is Cohen's dz (mean difference / SD of the differences, ddof 1); ``t``/``p_t`` the
+    paired t-test, ``w``/``p_w`` the Wilcoxon signed-rank test; ``p_t_holm``/``p_w_holm``
+    the Holm-adjusted p-values within the test's family (NaN until :func:`holm_adjust`).
+    ``degenerate``: every difference is zero, so there is nothing to test (all p NaN).
+    """
+
+    a: str
+    b: str
+    mean_a: float
+    mean_b: float
+    n: int
+    diff: float
+    lo: float
+    hi: float
+    dz: float
+    t: float
+    p_t: float
+    w: float
+    p_w: float
+    degenerate: bool
+    p_t_holm: float = math.nan
+    p_w_holm: float = math.nan
+
+    @property
+    def p(self) -> float:
+        """The Holm-adjusted paired t-test p-value."""
+        return self.p_t_holm
+
+    @property
+    def significant(self) -> bool:
+        """Holm-adjusted paired t-test p < 0.05."""
+        return not math.isnan(self.p_t_holm) and self.p_t_holm < 0.05
+
+
+def paired_test(a_label: str, a: dict[str, float], b_label: str, b: dict[str, float],
+                seed: int = 0) -> PairedTest:
+    """Paired t-test, Wilcoxon signed-rank test, dz and bootstrap interval of ``b - a``
+    over the participants (keys) present in both. Fewer than 2 pairs give NaN statistics."""
+    from scipy import stats
+
+    keys = [k for k in a if k in b]
+    x = np.array([a[k] for k in keys], dtype=float)
+    y = np.array([b[k] for k in keys], dtype=float)
+    d = y - x
+    n = len(d)
+    mean_a = float(x.mean()) if n else math.nan
+    mean_b = float(y.mean()) if n else math.nan
+    diff = float(d.mean()) if n else math.nan
+    lo, hi = bootstrap_ci(d, seed)
+    nan = math.nan
+    degenerate = n > 0 and bool(np.all(np.abs(d) < 1e-12))
+    if n < 2 or degenerate:
+        return PairedTest(a_label, b_label, mean_a, mean_b, n, diff, lo, hi, nan, nan, nan,
+                          nan, nan, degenerate)
+    sd = float(d.std(ddof=1))
+    dz = diff / sd if sd > 1e-12 else math.copysign(math.inf, diff)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        rt = stats.ttest_rel(y, x)
+        rw = stats.wilcoxon(y, x)
+    return PairedTest(a_label, b_label, mean_a, mean_b, n, diff, lo, hi, float(dz),
+                      float(rt.statistic), float(rt.pvalue), float(rw.statistic),
+                      float(rw.pvalue), False)
+
+
+def holm(pvalues: Sequence[float]) -> list[float]:
+    """Holm-Bonferroni adjusted p-values, in input order; NaN entries stay NaN and are not
+    counted in the family."""
+    idx = [i for i, p in enumerate(pvalues) if not math.isnan(p)]
+    m = len(idx)
+    out = [math.nan] * len(pvalues)
+    running = 0.0
+    for rank, i in enumerate(sorted(idx, key=lambda i: pvalues[i])):
+        running = max(running, min(1.0, (m - rank) * pvalues[i]))
+        out[i] = running
+    return out
+
+
+def holm_adjust(tests: Sequence[PairedTest]) -> list[PairedTest]:
+    """The tests with ``p_t_holm`` and ``p_w_holm`` set, the tests forming one family."""
+    pt = holm([t.p_t for t in tests])
+    pw = holm([t.p_w for t in tests])
+    return [t._replace(p_t_holm=a, p_w_holm=b) for t, a, b in zip(tests, pt, pw, strict=True)]
+
+
 def reference_view(views: Sequence[str]) -> str | None:
     """The full-view condition the reduced views are tested against: ``full`` if swept, else
     ``O9`` (the paper's "full" on an 11x5 board), else the first view."""
@@ -155,6 +256,9 @@ class Summary:
     view_tests: list[tuple[str, TTest]] = field(default_factory=list)
     model_tests: list[tuple[str, TTest]] = field(default_factory=list)
     tracker_tests: list[tuple[str, TTest]] = field(default_factory=list)
+    paired_view_tests: list[tuple[str, PairedTest]] = field(default_factory=list)
+    paired_model_tests: list[tuple[str, PairedTest]] = field(default_factory=list)
+    paired_tracker_tests: list[tuple[str, PairedTest]] = field(default_factory=list)
     confusion: dict[tuple[str, str], dict[tuple[str, str], int]] = field(default_factory=dict)
 
     def stat(self, comparison: str, view: str = "", tracker: str = "", model: str = "") -> Stat:
@@ -188,7 +292,8 @@ class Summary:
 
 
 def summarize(rows: Sequence[Sequence[Any]], seed: int = 0) -> Summary:
-    """Means, intervals, t-tests and confusion counts of a sweep's rows."""
+    """Means, intervals, paired and unpaired tests, and confusion counts of a sweep's
+    rows."""
     sums: dict[tuple, dict[Any, list[float]]] = defaultdict(lambda: defaultdict(list))
     rounds: dict[tuple, dict[Any, list[float]]] = defaultdict(lambda: defaultdict(list))
     confusion: dict[tuple[str, str], dict[tuple[str, str], int]] = defaultdict(
@@ -224,20 +329,47 @@ def summarize(rows: Sequence[Sequence[Any]], seed: int = 0) -> Summary:
                                   summary.answers[key])
     summary.confusion = {k: dict(v) for k, v in confusion.items()}
     _tests(summary)
+    _paired_tests(summary)
     return summary
+
+
+def _paired_tests(s: Summary) -> None:
+    """Holm families: each condition's reduced views against the reference; each pair of
+    models (trackers) across the views."""
+    ref = s.reference
+    if ref is None:
+        return
+    for label, cmp, tracker, model in _conditions(s):
+        base = s.per_participant.get((cmp, ref, tracker, model), {})
+        family = [paired_test(ref, base, v, s.per_participant.get((cmp, v, tracker, model), {}),
+                              s.seed) for v in s.views if v != ref]
+        s.paired_view_tests += [(label, t) for t in holm_adjust(family)]
+    pairs = [("model_vs_participant", s.model_trackers.get(m1, ""), m1,
+              s.model_trackers.get(m2, ""), m2, s.paired_model_tests)
+             for i, m1 in enumerate(s.models) for m2 in s.models[i + 1:]]
+    pairs += [("pred_vs_participant", t1, t1, t2, t2, s.paired_tracker_tests)
+              for i, t1 in enumerate(s.trackers) for t2 in s.trackers[i + 1:]]
+    for cmp, t1, n1, t2, n2, into in pairs:
+        m1 = n1 if cmp == "model_vs_participant" else ""
+        m2 = n2 if cmp == "model_vs_participant" else ""
+        family = [paired_test(n1, s.per_participant.get((cmp, v, t1, m1), {}),
+                              n2, s.per_participant.get((cmp, v, t2, m2), {}), s.seed)
+                  for v in s.views]
+        into += list(zip(s.views, holm_adjust(family), strict=True))
+
+
+def _conditions(s: Summary) -> list[tuple[str, str, str, str]]:
+    out = [(f"pred ({t}) vs participant", "pred_vs_participant", t, "") for t in s.trackers]
+    out += [(f"model {m} vs participant", "model_vs_participant", s.model_trackers[m], m)
+            for m in s.models]
+    return out
 
 
 def _tests(s: Summary) -> None:
     ref = s.reference
     if ref is None:
         return
-    conditions = []
-    for t in s.trackers:
-        conditions.append((f"pred ({t}) vs participant", "pred_vs_participant", t, ""))
-    for m in s.models:
-        conditions.append((f"model {m} vs participant", "model_vs_participant",
-                           s.model_trackers[m], m))
-    for label, cmp, tracker, model in conditions:
+    for label, cmp, tracker, model in _conditions(s):
         a = s.scores(cmp, ref, tracker, model)
         for v in s.views:
             if v != ref:

@@ -1,6 +1,6 @@
 """Rendering: the world as an RGB array (numpy only), a pygame window, belief pictures.
 
-``draw_world`` never imports pygame or matplotlib and never touches a display.
+``draw_world`` and ``draw_frame`` never import pygame or matplotlib and never touches a display.
 ``HumanWindow`` needs the ``render`` extra (pygame); ``draw_belief_panels`` needs the
 ``plots`` extra (matplotlib); ``draw_belief_overlay`` is numpy only. These modules load on
 first use.
@@ -10,7 +10,15 @@ from __future__ import annotations
 
 from typing import Any
 
-from .kitchen import AGENT_COLORS, DEFAULT_COLORS, VIEW_ALPHA, agent_color, draw_world, save_png
+from .kitchen import (
+    AGENT_COLORS,
+    DEFAULT_COLORS,
+    VIEW_ALPHA,
+    agent_color,
+    draw_frame,
+    draw_world,
+    save_png,
+)
 
 __all__ = [
     "AGENT_COLORS",
@@ -21,6 +29,7 @@ __all__ = [
     "agent_color",
     "draw_belief_overlay",
     "draw_belief_panels",
+    "draw_frame",
     "draw_world",
     "false_beliefs",
     "save_png",

@@ -1,7 +1,9 @@
 """The kitchen as an RGB image, drawn with numpy only (no display, no extra dependency).
 
 :func:`draw_world` draws terrain, objects, pot contents and cook progress, agents with their
-facing and held items, and each agent's view shaded in the agent's colour. Every picture part is
+facing and held items, and each agent's view outlined in the agent's colour, with the cells no
+shown view covers dimmed. :func:`draw_frame` adds agent labels (A0, A1), a header with the tick,
+score and time, and a legend, in a built-in bitmap font. Every picture part is
 rasterised once per tile size and colour scheme (supersampled for smooth edges) and cached, and
 the static terrain image is cached per layout, so a frame is a copy plus a few slice assignments.
 """
@@ -28,6 +30,7 @@ __all__ = [
     "DEFAULT_COLORS",
     "VIEW_ALPHA",
     "agent_color",
+    "draw_frame",
     "draw_world",
     "save_png",
 ]
@@ -75,8 +78,8 @@ AGENT_COLORS: tuple[RGB, ...] = (
     (168, 108, 60),
 )
 
-#: Opacity of an agent's view shading (0..1).
-VIEW_ALPHA = 0.35
+#: How far cells outside every shown view are darkened (0: unchanged, 1: black).
+VIEW_ALPHA = 0.45
 
 _SUPERSAMPLE = 4
 _MIN_TILE = 4
@@ -462,18 +465,28 @@ def draw_objects(painter: _Painter, frame: np.ndarray, layout: Layout, state: Ga
 def shade_views(
     frame: np.ndarray, tile: int, layers: Sequence[tuple[np.ndarray, RGB]], alpha: float
 ) -> None:
-    """Tint the cells of each ``(mask, colour)`` layer by ``alpha``, in order, in place."""
+    """Darken the cells outside every ``(mask, colour)`` layer by ``alpha`` and outline each
+    layer's cells in its colour (later layers inset), in place; cells inside stay as drawn."""
     h, w = layers[0][0].shape
-    keep = np.ones((h, w), np.float32)
-    add = np.zeros((h, w, 3), np.float32)
-    for mask, color in layers:
-        a = mask.astype(np.float32) * alpha
-        keep *= 1 - a
-        add = add * (1 - a)[..., None] + a[..., None] * np.asarray(color, np.float32)
-    k = np.rint(keep * 256).astype(np.uint16)[:, None, :, None, None]
-    c = np.rint(add * 256).astype(np.uint16)[:, None, :, None, :]
+    union = np.zeros((h, w), bool)
+    for mask, _ in layers:
+        union |= mask
+    k = np.where(union, 256, int(round((1 - alpha) * 256))).astype(np.uint16)
     cells = frame.reshape(h, tile, w, tile, 3)
-    cells[...] = (cells * k + c) >> 8
+    cells[...] = (cells * k[:, None, :, None, None]) >> 8
+    bw = max(1, tile // 16)
+    by_cell = cells.transpose(0, 2, 1, 3, 4)
+    for n, (mask, color) in enumerate(layers):
+        m = np.pad(mask, 1)
+        inside = m[1:-1, 1:-1]
+        c = np.asarray(color, np.uint8)
+        i = min(n * bw, tile // 2 - bw)
+        for dy, dx, ys, xs in ((-1, 0, slice(i, i + bw), slice(i, tile - i)),
+                               (1, 0, slice(tile - i - bw, tile - i), slice(i, tile - i)),
+                               (0, -1, slice(i, tile - i), slice(i, i + bw)),
+                               (0, 1, slice(i, tile - i), slice(tile - i - bw, tile - i))):
+            ey, ex = np.nonzero(inside & ~m[1 + dy:h + 1 + dy, 1 + dx:w + 1 + dx])
+            by_cell[ey, ex, ys, xs] = c
 
 
 def _per_agent(values: Any, n: int, what: str) -> list[Any]:
@@ -557,6 +570,173 @@ def draw_world(
             f"agent {i}",
         )
     return frame
+
+
+_GLYPHS = {
+    "0": "01110 10001 10011 10101 11001 10001 01110",
+    "1": "00100 01100 00100 00100 00100 00100 01110",
+    "2": "01110 10001 00001 00010 00100 01000 11111",
+    "3": "11110 00001 00001 01110 00001 00001 11110",
+    "4": "00010 00110 01010 10010 11111 00010 00010",
+    "5": "11111 10000 11110 00001 00001 10001 01110",
+    "6": "00110 01000 10000 11110 10001 10001 01110",
+    "7": "11111 00001 00010 00100 01000 01000 01000",
+    "8": "01110 10001 10001 01110 10001 10001 01110",
+    "9": "01110 10001 10001 01111 00001 00010 01100",
+    "A": "01110 10001 10001 11111 10001 10001 10001",
+    "B": "11110 10001 10001 11110 10001 10001 11110",
+    "C": "01110 10001 10000 10000 10000 10001 01110",
+    "D": "11100 10010 10001 10001 10001 10010 11100",
+    "E": "11111 10000 10000 11110 10000 10000 11111",
+    "F": "11111 10000 10000 11110 10000 10000 10000",
+    "G": "01110 10001 10000 10111 10001 10001 01111",
+    "H": "10001 10001 10001 11111 10001 10001 10001",
+    "I": "01110 00100 00100 00100 00100 00100 01110",
+    "J": "00111 00010 00010 00010 00010 10010 01100",
+    "K": "10001 10010 10100 11000 10100 10010 10001",
+    "L": "10000 10000 10000 10000 10000 10000 11111",
+    "M": "10001 11011 10101 10101 10001 10001 10001",
+    "N": "10001 10001 11001 10101 10011 10001 10001",
+    "O": "01110 10001 10001 10001 10001 10001 01110",
+    "P": "11110 10001 10001 11110 10000 10000 10000",
+    "Q": "01110 10001 10001 10001 10101 10010 01101",
+    "R": "11110 10001 10001 11110 10100 10010 10001",
+    "S": "01111 10000 10000 01110 00001 00001 11110",
+    "T": "11111 00100 00100 00100 00100 00100 00100",
+    "U": "10001 10001 10001 10001 10001 10001 01110",
+    "V": "10001 10001 10001 10001 10001 01010 00100",
+    "W": "10001 10001 10001 10101 10101 10101 01010",
+    "X": "10001 10001 01010 00100 01010 10001 10001",
+    "Y": "10001 10001 01010 00100 00100 00100 00100",
+    "Z": "11111 00001 00010 00100 01000 10000 11111",
+    " ": "00000 00000 00000 00000 00000 00000 00000",
+    ".": "00000 00000 00000 00000 00000 01100 01100",
+    ":": "00000 01100 01100 00000 01100 01100 00000",
+    "-": "00000 00000 00000 11111 00000 00000 00000",
+    "/": "00001 00001 00010 00100 01000 10000 10000",
+    "+": "00000 00100 00100 11111 00100 00100 00000",
+    "(": "00010 00100 01000 01000 01000 00100 00010",
+    ")": "01000 00100 00010 00010 00010 00100 01000",
+}
+
+
+@functools.cache
+def _glyph(ch: str) -> np.ndarray:
+    rows = _GLYPHS.get(ch, _GLYPHS[" "]).split()
+    return np.array([[c == "1" for c in r] for r in rows], bool)
+
+
+@functools.lru_cache(maxsize=512)
+def _text_mask(text: str, scale: int) -> np.ndarray:
+    """The bool (7 * scale, 6 * scale * len) pixel mask of ``text`` (upper case)."""
+    if not text:
+        return np.zeros((7 * scale, 0), bool)
+    glyphs = [np.pad(_glyph(ch), ((0, 0), (0, 1))) for ch in text.upper()]
+    m = np.concatenate(glyphs, axis=1)
+    return m.repeat(scale, 0).repeat(scale, 1)
+
+
+def _put(img: np.ndarray, mask: np.ndarray, y: int, x: int, color: RGB) -> None:
+    h, w = mask.shape
+    h, w = min(h, img.shape[0] - y), min(w, img.shape[1] - x)
+    if h > 0 and w > 0:
+        img[y:y + h, x:x + w][mask[:h, :w]] = color
+
+
+@functools.lru_cache(maxsize=256)
+def _strip(items: tuple[tuple[RGB | None, str, str], ...], width: int, scale: int,
+           background: RGB, ink: RGB) -> np.ndarray:
+    """Items (swatch colour or None, swatch style "fill"/"outline"/"dim", text) packed into
+    lines of ``width`` pixels."""
+    pad, gap = 3 * scale, 4 * scale * 6 // 2
+    line_h = 7 * scale + 2 * pad
+    sw = 7 * scale
+    placed: list[list[tuple[int, tuple]]] = [[]]
+    x = pad
+    for item in items:
+        w = (sw + 2 * scale if item[0] is not None else 0) + _text_mask(item[2], scale).shape[1]
+        if placed[-1] and x + w > width - pad:
+            placed.append([])
+            x = pad
+        placed[-1].append((x, item))
+        x += w + gap
+    img = np.empty((line_h * len(placed), width, 3), np.uint8)
+    img[...] = background
+    for row, line in enumerate(placed):
+        y = row * line_h + pad
+        for x, (color, style, text) in line:
+            if color is not None:
+                box = img[y:y + sw, x:x + sw]
+                if style == "fill":
+                    box[...] = color
+                else:
+                    box[...] = (236, 236, 236) if style == "outline" else (120, 120, 120)
+                    if style == "outline":
+                        b = max(1, scale)
+                        box[:b], box[-b:], box[:, :b], box[:, -b:] = color, color, color, color
+                x += sw + 2 * scale
+            _put(img, _text_mask(text, scale), y, x, ink)
+    return img
+
+
+def check_cell_px(cell_px: Any, name: str = "cell_px") -> int:
+    """``cell_px`` as an int; raises :class:`OvercookedPOError` naming ``name`` unless it is an
+    integer >= 4 (pixels per cell)."""
+    if isinstance(cell_px, bool) or not isinstance(cell_px, int | np.integer) or \
+            cell_px < _MIN_TILE:
+        raise OvercookedPOError(f"{name} {cell_px!r} must be an integer >= {_MIN_TILE} "
+                                "(pixels per cell)")
+    return int(cell_px)
+
+
+def draw_frame(
+    layout: Layout,
+    state: GameState,
+    masks: Sequence[np.ndarray | None] | Mapping[Any, np.ndarray] | None = None,
+    views: Sequence[Any] | Mapping[Any, Any] | None = None,
+    cell_px: int = 64,
+    colors: Mapping[str, Sequence[int]] | None = None,
+    score: float | None = None,
+    names: Sequence[str] | None = None,
+) -> np.ndarray:
+    """A video frame: a header with the tick, ``score`` and time (ticks / ``layout.fps``, in
+    seconds), the world as :func:`draw_world` draws it at ``cell_px`` pixels per cell with
+    each agent labelled ``A<i>``, and a legend naming the agents (``names``, default robot for
+    A0 and human for A1) and the view marks. ``(header + height * cell_px + legend,
+    width * cell_px, 3)`` uint8; never touches a display."""
+    cell_px = check_cell_px(cell_px)
+    world = draw_world(layout, state, masks, views, cell_px, colors)
+    painter = painter_for(cell_px, colors)
+    t = painter.tile
+    scale = max(1, t // 32)
+    for i, p in enumerate(state.players):
+        label = _text_mask(f"A{i}", scale)
+        x = p.position[0] * t + max(1, t // 16) + scale
+        y = p.position[1] * t + max(1, t // 16) + scale
+        ys, xs = slice(y - scale, y + label.shape[0] + scale), slice(x - scale,
+                                                                     x + label.shape[1] + scale)
+        world[ys, xs] = (world[ys, xs].astype(np.uint16) * 64 >> 8).astype(np.uint8)
+        _put(world, label, y, x, (255, 255, 255))
+    width = world.shape[1]
+    seconds = state.timestep / layout.fps
+    score_text = "-" if score is None else f"{score:g}"
+    head = _strip(((None, "", f"TICK {state.timestep}"), (None, "", f"SCORE {score_text}"),
+                   (None, "", f"TIME {seconds:.1f} S")), width, scale, (40, 40, 44),
+                  (255, 255, 255))
+    n = len(state.players)
+    default = ["robot", "human"]
+    names = list(names or [])
+    items: list[tuple[RGB | None, str, str]] = [
+        (painter.color_of(i), "fill",
+         f"A{i} {names[i] if i < len(names) else (default[i] if i < 2 else 'agent')}")
+        for i in range(n)]
+    cells = view_masks(layout, state, masks, views)
+    shown = [i for i, m in enumerate(cells) if m is not None]
+    items += [(painter.color_of(i), "outline", f"A{i} view") for i in shown]
+    if shown:
+        items.append(((120, 120, 120), "dim", "not in a view"))
+    legend = _strip(tuple(items), width, scale, (246, 246, 246), (30, 30, 30))
+    return np.concatenate([head, world, legend], axis=0)
 
 
 def save_png(path: str | Path, frame: np.ndarray) -> Path:

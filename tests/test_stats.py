@@ -1,0 +1,85 @@
+"""Paired statistics of the evaluation against hand-computed cases."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from scipy import stats
+
+from overcooked_po.evaluation.stats import holm, paired_test, summarize
+
+A = {"P1": 0.5, "P2": 0.6, "P3": 0.7, "P4": 0.4}
+B = {"P1": 0.6, "P2": 0.8, "P3": 0.7, "P4": 0.7}  # differences 0.1, 0.2, 0.0, 0.3
+
+
+def test_paired_test_matches_hand_computation():
+    r = paired_test("O9", A, "V3", B, seed=1)
+    sd = math.sqrt((0.05**2 + 0.05**2 + 0.15**2 + 0.15**2) / 3)
+    assert r.n == 4
+    assert r.diff == pytest.approx(0.15)
+    assert r.dz == pytest.approx(0.15 / sd)
+    t = 0.15 / (sd / 2)
+    assert r.t == pytest.approx(t)
+    assert r.p_t == pytest.approx(2 * stats.t.sf(t, df=3))
+    # signed ranks: the zero difference is dropped, 0.1, 0.2, 0.3 all positive: W = 0 and
+    # the exact two-sided p is 2 / 2**3
+    assert r.w == 0 and r.p_w == pytest.approx(0.25)
+    assert r.lo <= 0.15 <= r.hi and 0.0 <= r.lo and r.hi <= 0.3
+    assert not r.degenerate
+
+
+def test_paired_test_pairs_by_participant_not_by_position():
+    shuffled = dict(reversed(list(B.items())))
+    extra = {**A, "P9": 0.0}
+    assert paired_test("a", extra, "b", shuffled, seed=1) == paired_test("a", A, "b", B, seed=1)
+
+
+def test_bootstrap_interval_is_seeded():
+    d = {f"P{i}": float(i % 3) / 3 for i in range(12)}
+    e = {k: v + (0.1 if int(k[1:]) % 2 else 0.0) for k, v in d.items()}
+    assert paired_test("a", d, "b", e, seed=3)[:8] == paired_test("a", d, "b", e, seed=3)[:8]
+    assert paired_test("a", d, "b", e, seed=3).lo != paired_test("a", d, "b", e, seed=4).lo
+
+
+def test_all_zero_differences_are_degenerate_not_p_one():
+    r = paired_test("O9", A, "V3", dict(A))
+    assert r.degenerate and r.diff == 0
+    assert math.isnan(r.p_t) and math.isnan(r.p_w) and math.isnan(r.dz)
+    assert not r.significant
+
+
+def test_holm_by_hand():
+    # sorted 0.01, 0.03, 0.04 over m = 3: 0.03, 0.06, max(0.06, 0.04) = 0.06
+    got = holm([0.01, 0.04, 0.03, math.nan])
+    assert got[:3] == pytest.approx([0.03, 0.06, 0.06])
+    assert math.isnan(got[3])
+    assert holm([0.5, 0.9]) == pytest.approx([1.0, 1.0])
+
+
+def _rows(scores: dict[str, dict[str, float]]) -> list[list]:
+    """pred_vs_participant rows of tracker lp: ``scores[view][participant]``."""
+    out = []
+    for v, by_p in scores.items():
+        for p, s in by_p.items():
+            out.append([p, "RSMM3", 30, 0, "soups_remaining", "", "1", v, "lp", "",
+                        "pred_vs_participant", s, "", ""])
+    return out
+
+
+def test_summary_holm_family_is_the_reduced_views_and_skips_degenerate():
+    rng = np.random.default_rng(0)
+    base = {f"P{i}": float(x) for i, x in enumerate(rng.uniform(0.4, 0.8, 10))}
+    lower = {p: x - 0.1 - 0.01 * i for i, (p, x) in enumerate(base.items())}
+    noisy = {p: x + float(rng.normal(0, 0.05)) for p, x in base.items()}
+    s = summarize(_rows({"O9": base, "D4": lower, "V3": noisy, "O4": dict(base)}))
+    tests = {t.b: t for label, t in s.paired_view_tests if label == "pred (lp) vs participant"}
+    assert set(tests) == {"D4", "V3", "O4"}
+    assert tests["O4"].degenerate and math.isnan(tests["O4"].p_t_holm)
+    raw = sorted([tests["D4"].p_t, tests["V3"].p_t])
+    # two real tests in the family: the smaller p is doubled
+    assert min(tests["D4"].p_t_holm, tests["V3"].p_t_holm) == pytest.approx(min(1, 2 * raw[0]))
+    assert tests["D4"].diff < 0 and tests["D4"].significant
+    # the paper's unpaired test is still there, for reproduction
+    assert {t.b for label, t in s.view_tests} == {"D4", "V3", "O4"}
