@@ -68,7 +68,7 @@ import numpy as np
 from ..compat.overcooked_ai import state_from_dict, state_to_dict
 from ..core.checks import check_state
 from ..core.errors import LayoutError, OvercookedPOError, StateError
-from ..core.layout import Layout
+from ..core.layout import Layout, show
 from ..core.rules import EVENT_KINDS, N_ACTIONS, Event, check_joint_action, deliverable_soups, step
 from ..core.state import INGREDIENTS, ORIENTATIONS, GameState
 
@@ -856,13 +856,9 @@ def _check_header(rec: dict[str, Any]) -> str | None:
         return message
     for key, (ok, what) in _HEADER_FIELDS.items():
         if not ok(rec[key]):
-            return f"header {key!r} is {_short(rec[key])}, expected {what}"
+            return f"header {key!r} is {show(rec[key])}, expected {what}"
     return None
 
-
-def _short(v: Any) -> str:
-    text = repr(v)
-    return text if len(text) <= 80 else text[:77] + "..."
 
 
 def _check_event(v: Any, ctx: _Context) -> bool:
@@ -886,16 +882,16 @@ def _check_tick(rec: dict[str, Any], ctx: _Context) -> str | None:
     if actions is None:
         pass  # not known
     elif type(actions) is not list or not all(_is_index(a, N_ACTIONS) for a in actions):
-        return (f"tick {t}: actions {_short(actions)} must be a list of action indices 0..5, "
+        return (f"tick {t}: actions {show(actions)} must be a list of action indices 0..5, "
                 "or null when not known")
     elif len(actions) != ctx.n_agents:
         return f"tick {t}: {len(actions)} actions, expected {ctx.n_agents} (one per agent)"
     events = rec["events"]
     if type(events) is not list:
-        return f"tick {t}: events {_short(events)} must be a list"
+        return f"tick {t}: events {show(events)} must be a list"
     for e in events:
         if not _check_event(e, ctx):
-            return (f"tick {t}: event {_short(e)} is not [kind, agent, object_id, [x, y] on the "
+            return (f"tick {t}: event {show(e)} is not [kind, agent, object_id, [x, y] on the "
                     f"{ctx.width}x{ctx.height} board, other_id, sparse, shaped] with kind one of "
                     f"{EVENT_KINDS} and finite rewards")
     return None
@@ -915,34 +911,34 @@ _INGREDIENT_OPTIONAL = frozenset({"position"})
 
 def _check_object_dict(o: Any, ctx: _Context, where: str) -> str | None:
     if type(o) is not dict:
-        return f"{where} {_short(o)} is not an object"
+        return f"{where} {show(o)} is not an object"
     message = _keys(where, o, _OBJECT_KEYS, _SOUP_KEYS if o.get("name") == "soup" else frozenset())
     if message:
         return message
     if o["name"] not in _OBJECT_NAMES:
-        return f"{where}: name {_short(o['name'])} is not one of {_OBJECT_NAMES}"
+        return f"{where}: name {show(o['name'])} is not one of {_OBJECT_NAMES}"
     if not ctx.is_cell(o["position"]):
-        return (f"{where}: position {_short(o['position'])} is not a cell of the "
+        return (f"{where}: position {show(o['position'])} is not a cell of the "
                 f"{ctx.width}x{ctx.height} board")
     if not _is_int(o["object_id"]) or o["object_id"] < 0:
-        return f"{where}: object_id {_short(o['object_id'])} must be a whole number >= 0"
+        return f"{where}: object_id {show(o['object_id'])} must be a whole number >= 0"
     for key in ("cooking_tick", "_cooking_tick", "cook_time"):
         if key in o and (not _is_int(o[key]) or o[key] < -1):
-            return f"{where}: {key} {_short(o[key])} must be a whole number >= -1"
+            return f"{where}: {key} {show(o[key])} must be a whole number >= -1"
     if o.get("cooking_tick", o.get("_cooking_tick")) != o.get("_cooking_tick",
                                                               o.get("cooking_tick")):
         return f"{where}: cooking_tick and _cooking_tick differ"
     for key in ("is_cooking", "is_ready", "is_idle"):
         if key in o and type(o[key]) is not bool:
-            return f"{where}: {key} {_short(o[key])} must be true or false"
+            return f"{where}: {key} {show(o[key])} must be true or false"
     ingredients = o.get("_ingredients", [])
     if type(ingredients) is not list:
-        return f"{where}: _ingredients {_short(ingredients)} must be a list"
+        return f"{where}: _ingredients {show(ingredients)} must be a list"
     for i in ingredients:
         if type(i) is not dict or _keys("", i, _INGREDIENT_KEYS, _INGREDIENT_OPTIONAL) \
                 or i["name"] not in INGREDIENTS or ("position" in i and not ctx.is_cell(
                     i["position"])):
-            return (f"{where}: ingredient {_short(i)} is not {{\"name\": one of {INGREDIENTS}, "
+            return (f"{where}: ingredient {show(i)} is not {{\"name\": one of {INGREDIENTS}, "
                     "\"position\": [x, y]}")
     return None
 
@@ -951,7 +947,7 @@ def _check_orders(v: Any, key: str, t: int) -> str | None:
     if type(v) is not list or not all(
             type(o) is dict and o.keys() == {"ingredients"} and type(o["ingredients"]) is list
             and all(i in INGREDIENTS for i in o["ingredients"]) for o in v):
-        return (f"state at t={t}: {key} {_short(v)} must be a list of "
+        return (f"state at t={t}: {key} {show(v)} must be a list of "
                 f"{{\"ingredients\": [...]}} of {INGREDIENTS}")
     return None
 
@@ -963,29 +959,29 @@ def _check_state(rec: dict[str, Any], ctx: _Context) -> str | None:
         return message
     d = rec["state"]
     if type(d) is not dict:
-        return f"state at t={t}: 'state' {_short(d)} is not an object"
+        return f"state at t={t}: 'state' {show(d)} is not an object"
     message = _keys(f"state at t={t}", d, _STATE_DICT_KEYS, _STATE_DICT_OPTIONAL)
     if message:
         return message
     for key in ("timestep", "next_id"):
         if not _is_int(d[key]) or d[key] < 0:
-            return f"state at t={t}: {key} {_short(d[key])} must be a whole number >= 0"
+            return f"state at t={t}: {key} {show(d[key])} must be a whole number >= 0"
     players = d["players"]
     if type(players) is not list or len(players) != ctx.n_agents:
         return f"state at t={t}: players must be a list of {ctx.n_agents} players"
     for i, p in enumerate(players):
         where = f"state at t={t}: player {i}"
         if type(p) is not dict:
-            return f"{where} {_short(p)} is not an object"
+            return f"{where} {show(p)} is not an object"
         message = _keys(where, p, _PLAYER_KEYS)
         if message:
             return message
         if not ctx.is_cell(p["position"]):
-            return (f"{where}: position {_short(p['position'])} is not a cell of the "
+            return (f"{where}: position {show(p['position'])} is not a cell of the "
                     f"{ctx.width}x{ctx.height} board")
         o = p["orientation"]
         if type(o) is not list or tuple(o) not in ORIENTATIONS or not all(map(_is_int, o)):
-            return (f"{where}: orientation {_short(o)} is not one of "
+            return (f"{where}: orientation {show(o)} is not one of "
                     f"{[list(x) for x in ORIENTATIONS]}")
         if p["held_object"] is not None:
             message = _check_object_dict(p["held_object"], ctx, f"{where}'s held object")
@@ -993,7 +989,7 @@ def _check_state(rec: dict[str, Any], ctx: _Context) -> str | None:
                 return message
     objects = d["objects"]
     if type(objects) is not list:
-        return f"state at t={t}: objects {_short(objects)} must be a list"
+        return f"state at t={t}: objects {show(objects)} must be a list"
     for k, o in enumerate(objects):
         message = _check_object_dict(o, ctx, f"state at t={t}: object {k}")
         if message:
@@ -1020,28 +1016,28 @@ def _check_sa(rec: dict[str, Any], n_agents: int) -> str | None:
         return message
     qid, variant = rec["question"], rec["variant"]
     if qid not in QUESTION_IDS:
-        return (f"SA record at t={t}: question {_short(qid)} is not in the question bank; "
+        return (f"SA record at t={t}: question {show(qid)} is not in the question bank; "
                 f"known: {', '.join(QUESTION_IDS)}")
     question = get_question(qid)
     if variant not in question.variants:
-        return (f"SA record at t={t}: question {qid!r} has no variant {_short(variant)}; valid: "
+        return (f"SA record at t={t}: question {qid!r} has no variant {show(variant)}; valid: "
                 f"{list(question.variants)}")
     options = rec["options"]
     if type(options) is not list or not options or not all(type(o) is str for o in options):
-        return f"SA record at t={t}: options {_short(options)} must be a non-empty list of strings"
+        return f"SA record at t={t}: options {show(options)} must be a non-empty list of strings"
     valid = question.options_for(variant)
     bad = [o for o in options if o not in valid]
     if bad or len(set(options)) != len(options):
-        return (f"SA record at t={t}: options {_short(options)} must be different options of "
+        return (f"SA record at t={t}: options {show(options)} must be different options of "
                 f"{qid!r} ({variant}): {list(valid)}")
     if rec["answer"] is not None and rec["answer"] not in options:
-        return (f"SA record at t={t}: answer {_short(rec['answer'])} is not one of the options "
+        return (f"SA record at t={t}: answer {show(rec['answer'])} is not one of the options "
                 f"{options} or null")
     rt = rec["response_time_s"]
     if rt is not None and not (_is_num(rt) and rt >= 0):
-        return f"SA record at t={t}: response_time_s {_short(rt)} must be seconds >= 0 or null"
+        return f"SA record at t={t}: response_time_s {show(rt)} must be seconds >= 0 or null"
     if not _is_index(rec["respondent"], n_agents):
-        return (f"SA record at t={t}: respondent {_short(rec['respondent'])} is not an agent "
+        return (f"SA record at t={t}: respondent {show(rec['respondent'])} is not an agent "
                 f"index 0..{n_agents - 1}")
     if type(rec.get("meta", {})) is not dict or _too_deep(rec.get("meta", {})):
         return f"SA record at t={t}: meta must be an object nested at most {MAX_DEPTH} deep"
@@ -1073,10 +1069,10 @@ def _check_end(rec: dict[str, Any], ctx: _Context) -> str | None:
     if message:
         return message
     if not _is_num(rec["score"]):
-        return (f"end record: score {_short(rec['score'])} is not a finite number (of at most "
+        return (f"end record: score {show(rec['score'])} is not a finite number (of at most "
                 "2**53 if a whole number)")
     if rec["reason"] not in END_REASONS:
-        return f"end record: reason {_short(rec['reason'])} is not one of {END_REASONS}"
+        return f"end record: reason {show(rec['reason'])} is not one of {END_REASONS}"
     return None
 
 
@@ -1091,7 +1087,7 @@ _BODY_CHECKS: dict[str, Callable[[dict[str, Any], _Context], str | None]] = {
 def _check_body(rec: dict[str, Any], ctx: _Context) -> str | None:
     t = rec.get("t")
     if not _is_int(t) or t < 0:
-        return f"{rec['type']} record: 't' is {_short(t)}, expected a tick index >= 0"
+        return f"{rec['type']} record: 't' is {show(t)}, expected a tick index >= 0"
     return _BODY_CHECKS[rec["type"]](rec, ctx)
 
 
@@ -1202,7 +1198,7 @@ def _read_records(path: Path, lines: Iterator[tuple[int, bytes, bool]], source: 
                 continue
             kind = rec.get("type") if type(rec) is dict else None
             if kind not in RECORD_TYPES:
-                got = _short(raw[:60].decode(errors="replace"))
+                got = show(raw[:60].decode(errors="replace"))
                 report(lineno, f"not an episode record: expected an object whose 'type' is one "
                                f"of {RECORD_TYPES}, got {got}")
                 if header is None:

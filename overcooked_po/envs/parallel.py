@@ -23,7 +23,7 @@ from ..core.errors import (
     StateError,
     ViewError,
 )
-from ..core.layout import Layout
+from ..core.layout import Layout, show
 from ..core.rules import N_ACTIONS, Event, deliverable_soups, rewards_by_agent
 from ..core.rules import step as core_step
 from ..core.state import GameState
@@ -598,15 +598,6 @@ def _action_index(agent: str, a: Any) -> int:
             "0..5 (0 N, 1 S, 2 E, 3 W, 4 STAY, 5 INTERACT)"
         )
     return value
-
-
-def show(value: Any, limit: int = 80) -> str:
-    """``repr(value)`` cut to ``limit`` characters (huge numbers and arrays stay readable)."""
-    try:
-        text = repr(value)
-    except Exception:  # e.g. an int with more digits than Python will print
-        text = f"<{type(value).__name__}>"
-    return text if len(text) <= limit else f"{text[: limit - 3]}..."
 
 
 def check_seed(seed: Any) -> int | None:

@@ -16,7 +16,7 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from ..core.errors import OvercookedPOError
-from ..core.layout import Layout
+from ..core.layout import Layout, show
 from ..core.state import GameState, Obj
 
 #: Largest client message accepted (bytes of UTF-8 JSON).
@@ -56,10 +56,6 @@ def check_participant(pid: Any) -> str:
     return pid
 
 
-def _short(v: Any) -> str:
-    s = repr(v)
-    return s if len(s) <= 60 else s[:57] + "..."
-
 
 def parse_client_message(raw: str | bytes) -> ClientMessage:
     """Check one message from the browser; raises :class:`ProtocolError` naming what is
@@ -72,10 +68,10 @@ def parse_client_message(raw: str | bytes) -> ClientMessage:
     except (ValueError, RecursionError):
         raise ProtocolError("message is not valid JSON") from None
     if not isinstance(data, dict):
-        raise ProtocolError(f"message must be a JSON object with a 'type', got {_short(data)}")
+        raise ProtocolError(f"message must be a JSON object with a 'type', got {show(data)}")
     kind = data.get("type")
     if kind not in CLIENT_TYPES:
-        raise ProtocolError(f"unknown message type {_short(kind)}; known: "
+        raise ProtocolError(f"unknown message type {show(kind)}; known: "
                             f"{', '.join(CLIENT_TYPES)}")
     spec = CLIENT_TYPES[kind]
     extra = sorted(set(data) - set(spec) - {"type"})
@@ -90,12 +86,12 @@ def parse_client_message(raw: str | bytes) -> ClientMessage:
         if isinstance(v, bool) or not isinstance(v, types):
             want = "a number" if float in types else ("a whole number" if int in types
                                                        else "a string")
-            raise ProtocolError(f"{kind!r} message: field {name!r} = {_short(v)} must be {want}")
+            raise ProtocolError(f"{kind!r} message: field {name!r} = {show(v)} must be {want}")
         if isinstance(v, float) and not math.isfinite(v):
             raise ProtocolError(f"{kind!r} message: field {name!r} must be finite")
         fields[name] = v
     if kind == "key" and fields["key"] not in KEYS:
-        raise ProtocolError(f"unknown key {_short(fields['key'])}; keys: {', '.join(KEYS)}")
+        raise ProtocolError(f"unknown key {show(fields['key'])}; keys: {', '.join(KEYS)}")
     return ClientMessage(kind, fields)
 
 
