@@ -14,6 +14,7 @@ from overcooked_po.core.layout import Layout
 from overcooked_po.core.rules import STAY
 from overcooked_po.core.state import INGREDIENTS, Pos
 from overcooked_po.visibility import (
+    PAPER,
     View,
     ViewLike,
     make_observation,
@@ -154,6 +155,8 @@ class AStarRobot:
         if self.plan_on == "truth":
             world = world_from_state(layout, info["state"])
         else:
+            if symbolic.model is not PAPER:  # agents the model hides: as believed
+                symbolic = symbolic._replace(players=self.belief.players(symbolic.players))
             world = world_from_belief(self.belief, symbolic, self._seen_at)
         target, interact, self.activity = self._decide(world)
         return self._mover.act(self._kitchen, world, target, interact)
@@ -175,7 +178,8 @@ class AStarRobot:
             if obs.view.kind != "full":
                 mask = mask & obs.mask
             obs = make_observation(
-                layout, obs.timestep, obs.observer, view, obs.players, obs.objects, mask
+                layout, obs.timestep, obs.observer, view, obs.players, obs.objects, mask,
+                obs.model,
             )
         if self._tracker is None:
             tracker = self._tracker = make_tracker(self.tracker_spec, layout)

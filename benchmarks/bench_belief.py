@@ -7,6 +7,7 @@ tracker updates. Scene graphs are excluded (built on demand, not per tick).
 
     python benchmarks/bench_belief.py                       # RSMM3, robot D4, both trackers
     python benchmarks/bench_belief.py --layout RSMM5 --view V3 --episodes 5
+    python benchmarks/bench_belief.py --observation strict --tracker lp --tracker bayes
 """
 
 from __future__ import annotations
@@ -27,7 +28,7 @@ from overcooked_po.layouts import load  # noqa: E402
 
 
 def bench(layout_name: str, view: str, tracker: str, episodes: int, ticks: int,
-          how: str) -> float:
+          how: str, observation: str = "paper") -> float:
     """Chain updates per second over ``episodes`` recorded episodes (best of 3 runs)."""
     layout = load(layout_name)
     runs = [play(layout, seed, ticks, how) for seed in range(episodes)]
@@ -36,7 +37,8 @@ def bench(layout_name: str, view: str, tracker: str, episodes: int, ticks: int,
         n = 0
         start = time.perf_counter()
         for states in runs:
-            chain = BeliefChain(layout, view, "D4", tracker=tracker).reset(states[0])
+            chain = BeliefChain(layout, view, "D4", tracker=tracker,
+                                observation=observation).reset(states[0])
             for state in states[1:]:
                 chain.update(state)
             n += len(states) - 1
@@ -51,11 +53,13 @@ def main(argv=None) -> None:
     ap.add_argument("--episodes", type=int, default=3)
     ap.add_argument("--ticks", type=int, default=930)
     ap.add_argument("--tracker", action="append", help="tracker name(s); default both")
+    ap.add_argument("--observation", default="paper", help="observation model (RULES §11)")
     args = ap.parse_args(argv)
     for tracker in args.tracker or ("lp", "paper-lp"):
         for how in ("busy", "random"):
-            rate = bench(args.layout, args.view, tracker, args.episodes, args.ticks, how)
-            print(f"{args.layout} robot {args.view} {tracker:8s} {how:6s} play: "
+            rate = bench(args.layout, args.view, tracker, args.episodes, args.ticks, how,
+                         args.observation)
+            print(f"{args.layout} robot {args.view} {args.observation} {tracker:8s} {how:6s} play: "
                   f"{rate:8.0f} chain updates/s ({1e6 / rate:.0f} us each)")
 
 

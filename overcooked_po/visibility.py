@@ -40,6 +40,11 @@ mask of a view on a board, and :func:`visible_mask` looks tables up in a cache. 
 whole table would exceed :data:`TABLE_BUDGET` bytes (4 bytes per pair of cells), a table computes
 a pose's mask the first time it is asked for and keeps the recently used ones. Returned arrays
 are read-only.
+
+What an agent observes through its mask (:func:`observe`, Phi) follows an
+:class:`ObservationModel` (RULES.md section 11): ``"paper"`` (the default: every agent and held
+item seen, loose objects and pot contents only in view), ``"strict"`` (other agents, what they
+hold and pot contents only in view) or the parts one by one, with ``+los`` on top.
 """
 
 from __future__ import annotations
@@ -56,6 +61,7 @@ from typing import TYPE_CHECKING, NamedTuple, TypeAlias
 import numpy as np
 
 from overcooked_po.core.errors import ObservationError, ViewError
+from overcooked_po.core.layout import show
 
 if TYPE_CHECKING:
     from overcooked_po.core.layout import Layout
@@ -65,8 +71,12 @@ __all__ = [
     "ORIENTATIONS",
     "PAPER_ROBOT_VIEWS",
     "USER_VIEW",
+    "PAPER",
+    "STRICT",
     "MaskTable",
     "Observation",
+    "ObservationLike",
+    "ObservationModel",
     "SeenObject",
     "SeenPlayer",
     "View",
@@ -658,6 +668,163 @@ def visible_mask(
     return mask_table(view, shape, terrain).mask(position, orientation)
 
 
+# -- observation models (RULES.md section 11) -------------------------------------------------
+_PARTS = ("agents", "held", "pots")
+_SETTINGS = ("always", "in_view")
+_OBSERVATION_FORMS = (
+    "valid forms: 'paper' (agents=always, held=always, pots=in_view), 'strict' (all in_view), "
+    "either followed by '+los'; a compact string of parts such as 'agents=in_view,held=always' "
+    "(parts agents, held, pots, each 'always' or 'in_view'; the others as in 'paper'), "
+    "optionally followed by '+los'; a dict of the same parts with an optional "
+    "'line_of_sight' (or 'los') bool; or an ObservationModel"
+)
+
+
+@dataclass(frozen=True)
+class ObservationModel:
+    """What an agent observes beyond its view's mask (RULES.md section 11).
+
+    Each part is ``"always"`` (seen wherever it is) or ``"in_view"`` (seen only when its cell is
+    visible): ``agents`` the other agents' cell and facing, ``held`` what the other agents hold,
+    ``pots`` the soups in pots (contents and cook progress). ``line_of_sight`` applies line of
+    sight to every view, as the ``+los`` view suffix does. The agent always sees itself and what
+    it holds; loose objects on floor and counters are seen only in view under every model.
+    ``str(model)`` is its canonical name and ``ObservationModel.parse(str(model)) == model``.
+    """
+
+    agents: str = "always"
+    held: str = "always"
+    pots: str = "in_view"
+    line_of_sight: bool = False
+
+    def __post_init__(self) -> None:
+        for part in _PARTS:
+            value = getattr(self, part)
+            if not isinstance(value, str) or value not in _SETTINGS:
+                raise ObservationError(
+                    f"invalid observation part {part}={show(value)}: expected 'always' or "
+                    f"'in_view'; {_OBSERVATION_FORMS}"
+                )
+        if not isinstance(self.line_of_sight, (bool, np.bool_)):
+            raise ObservationError(
+                f"invalid observation line_of_sight={show(self.line_of_sight)}: expected a bool"
+            )
+        object.__setattr__(self, "line_of_sight", bool(self.line_of_sight))
+
+    @classmethod
+    def parse(cls, spec: ObservationLike) -> ObservationModel:
+        """An ObservationModel from a preset name, compact string, dict of parts or a model."""
+        if isinstance(spec, ObservationModel):
+            return spec
+        if isinstance(spec, str):
+            return _parse_observation(spec)
+        if isinstance(spec, dict):
+            return _canonical(_observation_from_dict(spec))
+        raise ObservationError(
+            f"invalid observation model {show(spec)} (a {type(spec).__name__}); "
+            f"{_OBSERVATION_FORMS}"
+        )
+
+    @property
+    def hides_agents(self) -> bool:
+        """Whether other agents' cell and facing are seen only in view."""
+        return self.agents == "in_view"
+
+    @property
+    def hides_held(self) -> bool:
+        """Whether what other agents hold is seen only in view."""
+        return self.held == "in_view"
+
+    @property
+    def pots_always(self) -> bool:
+        """Whether soups in pots are seen wherever they are."""
+        return self.pots == "always"
+
+    def __str__(self) -> str:
+        parts = (self.agents, self.held, self.pots)
+        los = _LOS_SUFFIX if self.line_of_sight else ""
+        for name, preset in _PRESETS.items():
+            if parts == preset:
+                return name + los
+        return ",".join(f"{k}={v}" for k, v in zip(_PARTS, parts, strict=True)) + los
+
+    def view(self, view: ViewLike) -> View:
+        """``view`` with this model's line of sight applied."""
+        v = View.parse(view)
+        if self.line_of_sight and not v.line_of_sight:
+            return View(v.kind, v.radius, True)
+        return v
+
+
+ObservationLike: TypeAlias = "str | dict | ObservationModel"
+
+_PRESETS: dict[str, tuple[str, str, str]] = {
+    "paper": ("always", "always", "in_view"),
+    "strict": ("in_view", "in_view", "in_view"),
+}
+
+#: The paper's observation model (every agent and held item seen, pot contents only in view).
+PAPER = ObservationModel()
+#: Other agents, what they hold, and pot contents seen only inside the view.
+STRICT = ObservationModel("in_view", "in_view", "in_view")
+
+
+def _canonical(model: ObservationModel) -> ObservationModel:
+    """The module constant equal to ``model`` if there is one (fast identity checks)."""
+    return PAPER if model == PAPER else STRICT if model == STRICT else model
+
+
+@functools.lru_cache(maxsize=128)
+def _parse_observation(spec: str) -> ObservationModel:
+    text = spec.strip()
+    los = False
+    if text.lower().endswith(_LOS_SUFFIX):
+        los, text = True, text[: -len(_LOS_SUFFIX)].strip()
+    name = text.lower()
+    if name in _PRESETS:
+        return _canonical(ObservationModel(*_PRESETS[name], line_of_sight=los))
+    if not text or "=" not in text:
+        raise ObservationError(f"invalid observation model {spec!r}; {_OBSERVATION_FORMS}")
+    parts: dict[str, str] = {}
+    for item in text.split(","):
+        key, sep, value = (t.strip() for t in item.partition("="))
+        key, value = key.lower(), value.lower()
+        if not sep or key not in _PARTS:
+            raise ObservationError(
+                f"invalid observation model {spec!r}: unknown part {item.strip()!r} (expected "
+                f"agents, held or pots); {_OBSERVATION_FORMS}"
+            )
+        if key in parts:
+            raise ObservationError(
+                f"invalid observation model {spec!r}: part {key!r} given twice; "
+                f"{_OBSERVATION_FORMS}"
+            )
+        if value not in _SETTINGS:
+            raise ObservationError(
+                f"invalid observation model {spec!r}: {key}={value!r} is not 'always' or "
+                f"'in_view'; {_OBSERVATION_FORMS}"
+            )
+        parts[key] = value
+    return _canonical(ObservationModel(**parts, line_of_sight=los))
+
+
+def _observation_from_dict(spec: dict) -> ObservationModel:
+    parts: dict = {}
+    for key, value in spec.items():
+        name = "line_of_sight" if key == "los" else key
+        if name not in (*_PARTS, "line_of_sight"):
+            raise ObservationError(
+                f"invalid observation model {show(spec)}: unknown key {show(key)} (expected "
+                f"agents, held, pots, line_of_sight or los); {_OBSERVATION_FORMS}"
+            )
+        if name in parts:
+            raise ObservationError(
+                f"invalid observation model {show(spec)}: both 'los' and 'line_of_sight' given"
+            )
+        parts[name] = value
+    return ObservationModel(**parts)
+
+
 # -- Phi: what an agent observes ----------------------------------------------------------------
 class SeenObject(NamedTuple):
     """An object as an observer sees it: no identity, only what is visible about it.
@@ -675,29 +842,37 @@ class SeenObject(NamedTuple):
 
 
 class SeenPlayer(NamedTuple):
-    """An agent as every observer sees it: cell, facing and what it holds."""
+    """An agent as an observer sees it: cell, facing and what it holds.
+
+    ``held_seen`` is False when the observation model hides what this agent holds (``held`` is
+    then None whatever it holds).
+    """
 
     position: Pos
     orientation: Pos
     held: SeenObject | None = None
+    held_seen: bool = True
 
 
 class Observation(NamedTuple):
-    """The symbolic observation of one agent at one tick (Phi of RULES §3).
+    """The symbolic observation of one agent at one tick (Phi of RULES §3 and §11).
 
-    ``players`` lists every agent (always observed); ``objects`` holds the loose objects (on
-    counters, soups in pots) whose cell is visible in ``mask`` ((height, width) bool, [y, x]).
-    ``observer`` is the observing agent's index, or None for a full-view observer.
+    ``players`` lists every agent; an entry is None for an agent the observation model hides
+    (``agents="in_view"`` and its cell not visible). ``objects`` holds the loose objects (on
+    counters, soups in pots) whose cell is visible in ``mask`` ((height, width) bool, [y, x]),
+    plus every soup in a pot under ``pots="always"``. ``observer`` is the observing agent's
+    index, or None for a full-view observer. ``model`` is the observation model applied.
     """
 
     timestep: int
     observer: int | None
     view: View
-    players: tuple[SeenPlayer, ...]
+    players: tuple[SeenPlayer | None, ...]
     objects: tuple[SeenObject, ...]
     mask: np.ndarray
     layout_name: str
     shape: Pos
+    model: ObservationModel = PAPER
 
 
 def _seen(obj: Obj, pos: Pos, holder: int | None) -> SeenObject:
@@ -726,37 +901,81 @@ def filter_objects(objects: Sequence[SeenObject], mask: np.ndarray) -> tuple[See
     return tuple(o for o in objects if rows[o.position[1]][o.position[0]])
 
 
+def _hide(
+    players: Sequence[SeenPlayer | None], observer: int, rows: list[list[bool]],
+    model: ObservationModel,
+) -> tuple[SeenPlayer | None, ...]:
+    """``players`` as ``observer`` sees them under ``model`` (``rows``: the mask as lists)."""
+    out: list[SeenPlayer | None] = []
+    for j, p in enumerate(players):
+        if j == observer or p is None:
+            out.append(p)
+            continue
+        x, y = p.position
+        if rows[y][x]:
+            out.append(p)
+        elif model.agents == "in_view":
+            out.append(None)
+        elif model.held == "in_view":
+            out.append(SeenPlayer(p.position, p.orientation, None, False))
+        else:
+            out.append(p)
+    return tuple(out)
+
+
 def make_observation(
     layout: Layout,
     timestep: int,
     observer: int | None,
     view: ViewLike,
-    players: Sequence[SeenPlayer],
+    players: Sequence[SeenPlayer | None],
     objects: Sequence[SeenObject],
     mask: np.ndarray,
+    observation: ObservationLike = "paper",
 ) -> Observation:
-    """An observation from any list of loose objects (e.g. a belief rendered as a world),
-    keeping only the objects visible in ``mask``."""
+    """An observation from any list of players and loose objects (e.g. a belief rendered as a
+    world) as ``observer`` sees it through ``mask`` under the observation model: objects
+    outside the mask dropped (soups in pots kept under ``pots="always"``), other players
+    hidden as the model says."""
+    model = PAPER if observation is PAPER or observation == "paper" else (
+        ObservationModel.parse(observation))
+    if model is PAPER:
+        return Observation(
+            timestep, observer, View.parse(view), tuple(players), filter_objects(objects, mask),
+            mask, layout.name, layout.shape,
+        )
+    rows = mask.tolist()
+    pots = layout._pot_set if model.pots == "always" else frozenset()
+    kept = tuple(o for o in objects if rows[o.position[1]][o.position[0]] or (
+        o.holder is None and o.position in pots))
+    seen = tuple(players) if observer is None else _hide(players, observer, rows, model)
     return Observation(
-        timestep,
-        observer,
-        View.parse(view),
-        tuple(players),
-        filter_objects(objects, mask),
-        mask,
-        layout.name,
-        layout.shape,
+        timestep, observer, model.view(view), seen, kept, mask, layout.name, layout.shape, model
     )
 
 
-def observe(layout: Layout, state: GameState, observer: int | None, view: ViewLike) -> Observation:
-    """Phi: what agent ``observer`` sees of the world through ``view``.
+def observe(
+    layout: Layout,
+    state: GameState,
+    observer: int | None,
+    view: ViewLike,
+    observation: ObservationLike = "paper",
+) -> Observation:
+    """Phi: what agent ``observer`` sees of the world through ``view`` under an observation
+    model (RULES §3 and §11; default ``"paper"``).
 
-    Every agent's cell, facing and held object are always observed, and so is the terrain;
-    loose objects (and pot contents) only where the mask is True. ``observer`` may be None
-    only for the ``full`` view (a tracker of the truth).
+    The terrain, the observer itself and what it holds are always observed; loose objects only
+    where the mask is True. Under ``"paper"`` every agent's cell, facing and held object are
+    observed and pot contents only in view; other models hide other agents (entry None), what
+    they hold (``held_seen=False``) or show every pot's soup (see :class:`ObservationModel`).
+    ``observer`` may be None only for the ``full`` view (a tracker of the truth), which sees
+    everything.
     """
+    model = PAPER if observation is PAPER or observation == "paper" else (
+        ObservationModel.parse(observation))
     v = View.parse(view)
+    if model.line_of_sight:
+        v = model.view(v)
     if observer is None:
         if v.kind != "full" or v.line_of_sight:
             raise ObservationError(f"view {str(v)!r} needs an observer agent index")
@@ -775,9 +994,21 @@ def observe(layout: Layout, state: GameState, observer: int | None, view: ViewLi
         for i, p in enumerate(state.players)
     )
     rows = mask.tolist()
+    if model is PAPER:
+        objects = tuple(
+            _seen(obj, pos, None) for pos, obj in state.objects.items() if rows[pos[1]][pos[0]]
+        )
+        return Observation(
+            state.timestep, observer, v, players, objects, mask, layout.name, layout.shape
+        )
+    pots = layout._pot_set if model.pots == "always" else frozenset()
     objects = tuple(
-        _seen(obj, pos, None) for pos, obj in state.objects.items() if rows[pos[1]][pos[0]]
+        _seen(obj, pos, None)
+        for pos, obj in state.objects.items()
+        if rows[pos[1]][pos[0]] or pos in pots
     )
+    if observer is not None:
+        players = _hide(players, observer, rows, model)
     return Observation(
-        state.timestep, observer, v, players, objects, mask, layout.name, layout.shape
+        state.timestep, observer, v, players, objects, mask, layout.name, layout.shape, model
     )

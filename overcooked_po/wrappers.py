@@ -31,7 +31,7 @@ from .belief import BeliefChain, Tracker, make_tracker
 from .core.errors import ObservationError, OvercookedPOError, QuestionError, StateError
 from .core.layout import Layout
 from .sa import Schedule, answer
-from .visibility import View, ViewLike
+from .visibility import PAPER, ObservationLike, ObservationModel, View, ViewLike
 
 __all__ = ["BELIEF_NAMES", "BeliefTracking", "SAQueries"]
 
@@ -108,6 +108,8 @@ class BeliefTracking:
             (called once per belief).
         scene_graphs: also put the scene graphs into the infos.
         snapshots: put copies (True) or the live beliefs (False) into the infos.
+        observation: the chain's observation model (RULES.md §11: ``"paper"``, ``"strict"``,
+            parts, ``"+los"``); None (default) takes the env's ``observation_model``.
 
     ``chain`` is the live chain (None before the first ``reset``). Raises
     :class:`~overcooked_po.core.errors.ObservationError` for an unknown agent name and the
@@ -129,7 +131,9 @@ class BeliefTracking:
         tracker: str | Callable[[Layout], Tracker] = "lp",
         scene_graphs: bool = False,
         snapshots: bool = True,
+        observation: ObservationLike | None = None,
     ) -> None:
+        model = None if observation is None else ObservationModel.parse(observation)
         super().__init__(env)
         par = _inner_parallel(env)
         agents = list(par.possible_agents)
@@ -149,6 +153,15 @@ class BeliefTracking:
         self.snapshots = bool(snapshots)
         self.chain: BeliefChain | None = None
         self._par = par
+        #: The observation model of the chain.
+        self.observation: ObservationModel = (
+            getattr(par, "observation_model", PAPER) if model is None else model
+        )
+        if tracker == "tmm-hai" and self.observation is not PAPER:
+            raise ObservationError(
+                f"tracker='tmm-hai' supports only observation='paper', got observation="
+                f"{str(self.observation)!r}; use tracker='lp' or 'paper-lp'"
+            )
 
     @property
     def robot_view(self) -> View:
@@ -165,7 +178,8 @@ class BeliefTracking:
     def _start(self, info: Mapping[str, Any]) -> dict[str, Any]:
         """Reset the chain from an info of the reset; the entries to add to every info."""
         layout, state = info["layout"], info["state"]
-        robot_view, user_view = self.robot_view, self.user_view
+        model = self.observation
+        robot_view, user_view = model.view(self.robot_view), model.view(self.user_view)
         chain = self.chain
         if (
             chain is None
@@ -173,7 +187,8 @@ class BeliefTracking:
             or (chain.robot_view, chain.user_view) != (robot_view, user_view)
         ):
             chain = BeliefChain(
-                layout, robot_view, user_view, self.tracker, self.robot_index, self.user_index
+                layout, robot_view, user_view, self.tracker, self.robot_index, self.user_index,
+                observation=self.observation,
             )
             self.chain = chain
         chain.reset(state)

@@ -373,9 +373,9 @@ def test_an_observation_from_another_layout_is_refused():
 
 
 def test_unknown_tracker_names_list_the_known_ones():
-    assert tracker_names() == ("paper-lp", "lp", "tmm-hai")
-    with pytest.raises(RegistryError, match="'bayes'.*paper-lp.*lp"):
-        make_tracker("bayes")
+    assert tracker_names() == ("paper-lp", "lp", "tmm-hai", "bayes")
+    with pytest.raises(RegistryError, match="'bogus'.*paper-lp.*lp.*bayes"):
+        make_tracker("bogus")
     with pytest.raises(RegistryError, match="paper-lp"):
         BeliefChain(RSMM3, "D4", "D4", tracker="LP-paper")
 

@@ -12,7 +12,9 @@ from agents import AStarRobot
 from overcooked_po import layouts
 from overcooked_po.core import step
 from overcooked_po.core.errors import LayoutError, ObservationError, OvercookedPOError
+from overcooked_po.core.state import GameState, Obj
 from overcooked_po.envs.masks import action_mask
+from overcooked_po.visibility import observe
 
 STAY = 4
 
@@ -200,3 +202,86 @@ def test_agent_id_channel_tells_the_seats_apart():
         assert np.array_equal(grid[:-1], base[agent]) and (grid[-1] == i).all()
     with pytest.raises(ObservationError, match="agent_id_channel needs obs_type='grid'"):
         overcooked_po.parallel_env(agent_id_channel=True, obs_type="symbolic")
+
+
+# A0 (index 0) faces S into A1, who stands in a dead end and cannot leave it.
+DEAD_END = """name: dead_end
+start_facing: S N
+grid:
+XXXPX
+O  1X
+XXX2X
+XDXSX
+"""
+# A1 faces S onto an empty counter; A0 faces the same counter from behind it, out of A1's
+# sight under line of sight.
+ACROSS = """name: across
+start_facing: N S
+grid:
+XXXPXX
+O  2 X
+XXXXXX
+D  1 S
+XXXXXX
+"""
+
+
+def test_a_hidden_teammate_does_not_mask_a_move_into_it():
+    layout = layouts.parse_kitchen(DEAD_END)
+    state = layout.initial_state()
+    south = 1
+    assert action_mask(layout, state, 0)[south] == 0  # the truth: A1 cannot make way
+    for model, view, allowed in (("paper", "O0", 0), ("strict", "O0", 1), ("strict", "O1", 0)):
+        seen = observe(layout, state, 0, view, model)
+        assert (seen.players[1] is None) == bool(allowed)
+        assert action_mask(layout, state, 0, seen)[south] == allowed, (model, view)
+
+
+def test_interact_is_judged_from_what_the_agent_sees_of_earlier_players():
+    layout = layouts.parse_kitchen(ACROSS)
+    empty = layout.initial_state()
+    a0 = empty.players[0]
+    holding = GameState((a0._replace(held=Obj(9, "onion")), empty.players[1]), {})
+    interact = 5
+    # Empty hands before an empty counter: only A0 placing its onion first makes INTERACT do
+    # something, and A1 sees A0 (and its onion) only where the model says so.
+    cases = (
+        ("paper", holding, 1),
+        ("paper", empty, 0),
+        ("strict+los", holding, 0),  # A0 hidden behind the counter: counts as absent
+        ("strict", holding, 1),  # no line of sight: A0 is in view
+        ("agents=always,held=in_view+los", holding, 1),  # A0 seen, its hands not
+        ("agents=always,held=in_view+los", empty, 1),
+    )
+    for model, state, allowed in cases:
+        seen = observe(layout, state, 1, "D4", model)
+        assert action_mask(layout, state, 1, seen)[interact] == allowed, (model, state)
+        env = overcooked_po.parallel_env(layout=layout, views="D4", observation=model,
+                                         action_mask="legal")
+        _, infos = env.reset(seed=0, options={"state": state})
+        assert infos["agent_1"]["action_mask"][interact] == allowed, (model, state)
+
+
+def test_legal_masks_under_a_model_do_not_depend_on_hidden_teammates():
+    layout = layouts.parse_kitchen(ACROSS)
+    a0, a1 = layout.initial_state().players
+    masks, hidden = set(), 0
+    for cell in sorted(layout.floor - {a1.position}):
+        for facing in ((0, -1), (0, 1), (1, 0), (-1, 0)):
+            for held in (None, Obj(9, "onion"), Obj(9, "dish")):
+                state = GameState((a0._replace(position=cell, orientation=facing, held=held),
+                                   a1), {})
+                seen = observe(layout, state, 1, "D4", "strict+los")
+                if seen.players[0] is None:
+                    hidden += 1
+                    masks.add(tuple(action_mask(layout, state, 1, seen)))
+    assert hidden >= 12 and len(masks) == 1  # A0 behind the counter, facing it or not
+
+
+def test_legal_masks_under_paper_with_line_of_sight_are_the_states():
+    layout = layouts.load("RSMM3")
+    for state in random_states(layout, 120, seed=3)[::4]:
+        for i in range(2):
+            seen = observe(layout, state, i, "D4", "paper+los")  # sees every agent
+            assert (action_mask(layout, state, i, seen).tolist()
+                    == action_mask(layout, state, i).tolist())

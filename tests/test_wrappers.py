@@ -281,8 +281,8 @@ def test_bad_input_is_refused():
         BeliefTracking(par, robot="agent_1", user="agent_1")
     with pytest.raises(QuestionError, match=r"respondent agent 'A1'.*agent_0"):
         SAQueries(par, respondent="A1")
-    with pytest.raises(RegistryError, match="unknown tracker 'bayes'"):
-        BeliefTracking(par, tracker="bayes")
+    with pytest.raises(RegistryError, match="unknown tracker 'bogus'"):
+        BeliefTracking(par, tracker="bogus")
     with pytest.raises(ViewError):
         BeliefTracking(par, robot_view="X5")
     with pytest.raises(QuestionError, match="not an overcooked_po.sa.Schedule"):

@@ -5,10 +5,11 @@
     chain.update(next_state)            # after every tick
     chain.robot.scene_graph()           # a networkx.DiGraph of the robot's belief
 
-Trackers (``make_tracker("paper-lp" | "lp" | "tmm-hai")``) see only symbolic observations;
+Trackers (``make_tracker("paper-lp" | "lp" | "bayes" | "tmm-hai")``) see only symbolic observations;
 the chain is the one place that observes the world.
 """
 
+from .bayes import BayesBelief, BayesTracker, Posterior
 from .belief import COOK_STATES, Belief, BelievedAgent, BelievedObject
 from .chain import BeliefChain
 from .metrics import (
@@ -23,7 +24,8 @@ from .tmm_hai import DEFECT_NAMES, TmmHaiChain, TmmHaiDefects, TmmHaiSpec, TmmHa
 from .trackers import GOALS, LP, PaperLP, Tracker, cook_state, make_tracker, tracker_names
 
 __all__ = [
-    "COOK_STATES", "DEFECT_NAMES", "FALSE_BELIEF_KINDS", "GOALS", "LP", "Belief", "BeliefAccuracy",
+    "COOK_STATES", "DEFECT_NAMES", "FALSE_BELIEF_KINDS", "GOALS", "LP", "BayesBelief",
+    "BayesTracker", "Belief", "BeliefAccuracy", "Posterior",
     "BeliefChain", "BelievedAgent", "BelievedObject", "EpisodeAccuracy", "PaperLP",
     "TmmHaiChain", "TmmHaiDefects", "TmmHaiSpec", "TmmHaiTracker", "Tracker",
     "compare", "cook_state", "correspondence", "make_tracker", "sa_agreement", "tracker_names",

@@ -5,12 +5,13 @@ Belief ids are the tracker's own; they are never the simulator's object ids.
 
 from __future__ import annotations
 
-from collections.abc import Iterator
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
 from ..core.layout import Layout
 from ..core.state import Pos
+from ..visibility import SeenObject, SeenPlayer
 
 if TYPE_CHECKING:
     import networkx as nx
@@ -51,12 +52,30 @@ class BelievedObject:
 
 @dataclass(slots=True)
 class BelievedAgent:
-    """One agent: cell, facing, the belief id of what it holds (or None), its inferred goal."""
+    """One agent: cell, facing, the belief id of what it holds (or None), its inferred goal.
+
+    ``seen_tick`` is the tick the agent's cell and facing were last observed and ``held_tick``
+    the tick its hands were last observed (-1: never, the pose or hands are unknown). Under the
+    paper's observation model both are the current tick; other models (RULES §11) hide agents
+    and hands out of view. They are left out of comparisons between beliefs.
+    """
 
     position: Pos
     orientation: Pos
     held: int | None = None
     goal: str | None = None
+    seen_tick: int = field(default=0, compare=False)
+    held_tick: int = field(default=0, compare=False)
+
+    @property
+    def pose_known(self) -> bool:
+        """Whether the agent's cell has ever been observed."""
+        return self.seen_tick >= 0
+
+    @property
+    def held_known(self) -> bool:
+        """Whether the agent's hands have ever been observed."""
+        return self.held_tick >= 0
 
 
 @dataclass(slots=True)
@@ -76,7 +95,10 @@ class Belief:
             self.layout,
             self.timestep,
             {i: o.copy() for i, o in self.objects.items()},
-            [BelievedAgent(a.position, a.orientation, a.held, a.goal) for a in self.agents],
+            [
+                BelievedAgent(a.position, a.orientation, a.held, a.goal, a.seen_tick, a.held_tick)
+                for a in self.agents
+            ],
             self.next_id,
         )
 
@@ -97,6 +119,25 @@ class Belief:
         """The object this agent is believed to hold, or None."""
         i = self.agents[agent].held
         return None if i is None else self.objects.get(i)
+
+    def players(self, observed: Sequence[SeenPlayer | None] | None = None
+                ) -> tuple[SeenPlayer, ...]:
+        """The agents as this belief holds them (believed cell, facing, held object), or
+        ``observed`` players (an Observation's) with what the observation model hid, agents
+        (None) and hands (``held_seen=False``), filled in from the belief."""
+        out = []
+        for i, a in enumerate(self.agents):
+            p = None if observed is None else observed[i]
+            if p is not None and p.held_seen:
+                out.append(p)
+                continue
+            o = self.held_by(i)
+            pos = a.position if p is None else p.position
+            held = None if o is None or not o.exists else SeenObject(
+                o.kind, pos, o.ingredients, o.cook_tick, o.cook_time, i
+            )
+            out.append(SeenPlayer(pos, a.orientation if p is None else p.orientation, held))
+        return tuple(out)
 
     def pot_soup(self, pot: Pos) -> BelievedObject | None:
         """The soup believed to be in the pot at this cell, or None for an empty pot."""

@@ -6,6 +6,12 @@
   world (its believed loose objects, the players as observed) and filtered by the user's view,
   computed from the user's always-known cell and facing. It inherits the robot's false beliefs.
 
+``observation`` (RULES.md section 11, default ``"paper"``) is the observation model of the robot
+and of the rendered user. Under a model that hides agents the players of the rendered world are
+the robot's believed agents (cell, facing and what it believes they hold), the user's view is
+taken from the robot's believed pose of the user, and the model hides from the rendered user
+what it would hide from a real one. ``true`` always sees everything.
+
 At reset the robot and pred trackers each start from an independent copy of the true initial
 belief (participants see a preview of the kitchen). **(fix)** The authors' software shared one
 object between them; ``shared_belief=True`` with ``tracker="tmm-hai"`` reproduces that.
@@ -23,7 +29,10 @@ from collections.abc import Callable
 from ..core.layout import Layout
 from ..core.state import GameState
 from ..visibility import (
+    PAPER,
     Observation,
+    ObservationLike,
+    ObservationModel,
     SeenObject,
     View,
     ViewLike,
@@ -47,7 +56,9 @@ class BeliefChain:
     ``f(layout) -> Tracker`` called three times. ``shared_belief`` and ``defects`` (a
     :class:`~overcooked_po.belief.tmm_hai.TmmHaiDefects` or a mapping of defect names) apply to
     ``tracker="tmm-hai"`` only; with ``shared_belief=True`` ``robot`` and ``pred`` are one
-    Belief object. ``robot`` / ``user`` are agent indices. Call ``reset(state)`` at the
+    Belief object. ``robot`` / ``user`` are agent indices. ``observation`` is the observation
+    model (``"paper"``, ``"strict"``, ...; see the module docstring); ``tracker="tmm-hai"``
+    supports only ``"paper"``. Call ``reset(state)`` at the
     start of an episode and ``update(state)`` after every tick; the three beliefs are updated
     in place (``belief.copy()`` for a snapshot). The last observations are kept as
     ``true_observation``, ``robot_observation`` and ``pred_observation``.
@@ -63,14 +74,24 @@ class BeliefChain:
         user: int = 1,
         shared_belief: bool = False,
         defects: TmmHaiDefects | dict[str, bool] | None = None,
+        observation: ObservationLike = "paper",
     ) -> None:
+        model = ObservationModel.parse(observation)
+        if tracker == "tmm-hai" and model is not PAPER:
+            from ..core.errors import ObservationError
+
+            raise ObservationError(
+                f"tracker='tmm-hai' (the study software) supports only observation='paper', "
+                f"got observation={str(model)!r}; use tracker='lp' or 'paper-lp'"
+            )
+        self.observation: ObservationModel = model
         if isinstance(layout, str):
             from ..layouts import load
 
             layout = load(layout)
         self.layout = layout
-        self.robot_view = View.parse(robot_view)
-        self.user_view = View.parse(user_view)
+        self.robot_view = model.view(robot_view)
+        self.user_view = model.view(user_view)
         n = layout.n_players
         for role, agent in (("robot", robot), ("user", user)):
             if isinstance(agent, bool) or not isinstance(agent, int) or not 0 <= agent < n:
@@ -143,21 +164,33 @@ class BeliefChain:
     def _observe(self, state: GameState) -> None:
         layout = self.layout
         self.true_observation = observe(layout, state, None, _FULL)
-        self.robot_observation = observe(layout, state, self.robot_index, self.robot_view)
+        self.robot_observation = observe(layout, state, self.robot_index, self.robot_view,
+                                         self.observation)
 
     def _render(self) -> Observation:
         """The robot's belief as the user would see it: believed loose objects in the user's
         view, the players as observed."""
         obs = self.robot_observation
-        user = obs.players[self.user_index]
+        model = self.observation
+        robot = self.robot
+        if model is PAPER:
+            players = obs.players
+            user = players[self.user_index]
+            pots = frozenset()
+        else:
+            players = robot.players()
+            user = robot.agents[self.user_index]
+            pots = self.layout._pot_set if model.pots == "always" else frozenset()
         mask = observer_mask(self.layout, self.user_view, user.position, user.orientation)
         rows = mask.tolist()
         objects = [
             SeenObject(o.kind, o.position, o.ingredients, o.cook_tick, o.cook_time)
-            for o in self.robot.objects.values()
-            if o.exists and o.holder is None and rows[o.position[1]][o.position[0]]
+            for o in robot.objects.values()
+            if o.exists and o.holder is None
+            and (rows[o.position[1]][o.position[0]] or o.position in pots)
         ]
         return make_observation(
-            self.layout, obs.timestep, self.user_index, self.user_view, obs.players, objects,
-            mask,
+            self.layout, obs.timestep, self.user_index, self.user_view, players, objects,
+            mask, model,
         )
+

@@ -48,6 +48,17 @@ interacts does not move in that tick, so the cell it faces now is the cell it ac
 The hand inference assumes an update every tick (at most one interaction per agent between two
 observations); with gaps it can go wrong, and the passes then repair what the view shows.
 
+Under observation models that hide agents or their hands (RULES.md section 11; ``None`` players
+and ``held_seen=False`` in the observation) both trackers keep a hidden agent's last believed
+cell, facing and held object, and record when they were last seen (``BelievedAgent.seen_tick``,
+``held_tick``; -1 never). LP then stays *sound*: every fact it holds was true at some tick since
+it was last seen. It infers an interaction only from hands seen at two consecutive
+observations; what an agent holds out of sight stays its own (never matched to an object seen
+elsewhere); hands seen again after a gap take only the object the agent was believed to hold or
+one missing from a cell in view (else a new object, the old sightings kept); an object believed
+held by an agent whose hands come back into sight without it is no longer believed to exist
+(where it went was not seen). Under ``pots="always"`` every pot counts as a cell in view.
+
 Distances are Manhattan distances in cells; ties go to the lowest belief id.
 """
 
@@ -151,6 +162,7 @@ class PaperLP:
         self._cooking: list[int] = []
         self._hands: list[tuple | None] = []
         self._extra_held: list[int] = []
+        self._hands_seen: list[bool] = []
         self._dispensed = False
 
     # -- public API ---------------------------------------------------------------------------
@@ -167,15 +179,24 @@ class PaperLP:
             self.layout = _builtin_layout(observation)
         self._check(observation)
         self._dispensed = any(k in INGREDIENTS for k in self.layout.dispensers.values())
+        t = observation.timestep
         if initial is not None:
             self.belief = initial.copy()
             _check_agents(self.belief, observation)
         else:
-            agents = [BelievedAgent(p.position, p.orientation) for p in observation.players]
-            self.belief = Belief(self.layout, observation.timestep, {}, agents, 0)
-        self.belief.timestep = observation.timestep
+            start = self.layout.initial_state().players
+            agents = [
+                BelievedAgent(p.position, p.orientation, seen_tick=t, held_tick=t)
+                if p is not None
+                else BelievedAgent(start[i].position, start[i].orientation, seen_tick=-1,
+                                   held_tick=-1)
+                for i, p in enumerate(observation.players)
+            ]
+            self.belief = Belief(self.layout, t, {}, agents, 0)
+        self.belief.timestep = t
         self._reindex()
         self._hands = [None] * len(observation.players)
+        self._hands_seen = [True] * len(observation.players)
         self._match(observation, infer=initial is not None)
         return self.belief
 
@@ -197,19 +218,27 @@ class PaperLP:
         objects = b.objects
         agents = b.agents
         hands = self._hands
+        hands_seen = self._hands_seen
         changed = False
         for i, p in enumerate(observation.players):
             a = agents[i]
+            if (p is not None and p.held_seen) != hands_seen[i]:
+                changed = True  # an agent's hands came into or went out of sight
+            if p is None:
+                continue
             a.position = p.position
             a.orientation = p.orientation
+            a.seen_tick = t
             h = p.held
             if a.held is not None:
                 o = objects[a.held]
                 o.position = p.position
-                if h is not None:
+                if h is not None and p.held_seen:
                     o.last_seen = t
-            if (h if h is None else (h.kind, h.ingredients)) != hands[i]:
-                changed = True
+            if p.held_seen:
+                a.held_tick = t
+                if (h if h is None else (h.kind, h.ingredients)) != hands[i]:
+                    changed = True
         for j in self._extra_held:
             o = objects[j]
             o.position = agents[o.holder].position
@@ -235,10 +264,18 @@ class PaperLP:
                 else:
                     o.last_seen = t
             if not changed:
-                changed = len(loose.keys() & self._visible(observation.mask)) != len(seen)
+                changed = len(loose.keys() & self._seen_cells(observation)) != len(seen)
         if changed:
             self._match(observation, infer=self.infer_hands)
         return b
+
+    def _seen_cells(self, obs: Observation) -> frozenset[Pos]:
+        """The cells whose loose objects the observation shows: the mask's, plus every pot
+        under ``pots="always"``."""
+        visible = self._visible(obs.mask)
+        if obs.model.pots == "always":
+            return visible | self.layout._pot_set
+        return visible
 
     # -- checks -------------------------------------------------------------------------------
     def _check(self, obs: Observation) -> None:
@@ -394,9 +431,19 @@ class PaperLP:
         objects = b.objects
         agents = b.agents
         players = obs.players
+        # hands seen now and at the previous observation: a change there is an interaction
+        watched = [
+            p is not None and p.held_seen and was
+            for p, was in zip(players, self._hands_seen, strict=True)
+        ]
+        # LP: what agents hold out of sight stays theirs (never matched to a seen object)
+        unseen = frozenset(
+            i for i, p in enumerate(players) if p is None or not p.held_seen
+        ) if self.infer_hands else frozenset()
         if infer:
             for i, p in enumerate(players):
-                self._infer(i, p, t)
+                if watched[i]:
+                    self._infer(i, p, t)
         by_kind: dict[str, list[BelievedObject]] = {}
         for o in objects.values():
             if o.exists:
@@ -424,10 +471,15 @@ class PaperLP:
                 deltas.append((hit, d))
             self._see(hit, so, t)
 
-        # 2. held objects: the same agent's first, then the rest
+        # 2. held objects: the same agent's first, then the rest (LP: hands seen again after
+        # a gap take only what the agent held or an object missing from a cell in view)
+        visible = self._seen_cells(obs)
         held_now: list[int | None] = [None] * len(players)
         pending = []
         for i, p in enumerate(players):
+            if p is None or not p.held_seen:
+                held_now[i] = agents[i].held  # hands out of sight: as last believed
+                continue
             h = p.held
             if h is None:
                 continue
@@ -445,13 +497,16 @@ class PaperLP:
         for i, p, prev in pending:
             h = p.held
             if h.kind == "soup" and prev is not None and prev.kind == "dish" and prev.exists \
-                    and prev.id not in matched:
+                    and prev.id not in matched and (watched[i] or not self.infer_hands):
                 prev.exists = False
                 matched.add(prev.id)
             cands = [
                 o for o in by_kind.get(h.kind, ())
                 if o.id not in matched and o.exists
                 and (h.kind != "soup" or _delta(o.ingredients, h.ingredients) is not None)
+                and (watched[i] or not self.infer_hands or o.holder == i
+                     or (o.holder is None and o.position in visible))
+                and o.holder not in unseen
             ]
             if cands:
                 o = min(cands, key=lambda o: (_dist(o.position, p.position), o.id))
@@ -469,7 +524,6 @@ class PaperLP:
 
         # 3. nearest, closest pairs first
         new: list[SeenObject] = []
-        visible = self._visible(obs.mask)
         if rest:
             anywhere = self.nearest_anywhere
             pairs = []
@@ -478,6 +532,8 @@ class PaperLP:
                     if o.id in matched or not o.exists:
                         continue
                     if not anywhere and o.holder is None and o.position not in visible:
+                        continue
+                    if o.holder in unseen:
                         continue
                     if so.kind == "soup" and o.ingredients != so.ingredients:
                         continue
@@ -506,7 +562,11 @@ class PaperLP:
         for o in by_kind.get("soup", ()):
             if o.id in matched or not o.exists or o.cook_state != "ready" or o.position in pots:
                 continue
-            gone = o.position in visible if o.holder is None else players[o.holder].held is None
+            if o.holder is None:
+                gone = o.position in visible
+            else:
+                holder = players[o.holder]
+                gone = holder is not None and holder.held_seen and holder.held is None
             if gone and any(_dist(o.position, s) <= 1 for s in stations):
                 o.exists = False
         for so in new:
@@ -519,7 +579,13 @@ class PaperLP:
             if not o.exists or o.id in matched:
                 continue
             if o.holder is not None:
-                o.position = players[o.holder].position
+                holder = players[o.holder]
+                if self.infer_hands and holder is not None and holder.held_seen \
+                        and not self._hands_seen[o.holder]:
+                    # hands seen again, without this object: where it went was not seen
+                    o.exists = False
+                    continue
+                o.position = agents[o.holder].position if holder is None else holder.position
                 stale.append(o)
             elif self.drop_contradicted and o.position in visible:
                 o.exists = False
@@ -527,10 +593,23 @@ class PaperLP:
         for o in stale:
             if held_now[o.holder] is None:
                 held_now[o.holder] = o.id
+        for i, j in enumerate(held_now):
+            if j is not None and (not objects[j].exists or objects[j].holder != i):
+                held_now[i] = None  # what an unseen agent held was seen elsewhere
+                agents[i].held_tick = -1  # its hands are unknown now
         for i, a in enumerate(agents):
             a.held = held_now[i]
+            p = players[i]
+            if p is not None:
+                a.position, a.orientation, a.seen_tick = p.position, p.orientation, t
+                if p.held_seen:
+                    a.held_tick = t
         self._extra_held = [o.id for o in stale if held_now[o.holder] != o.id]
-        self._hands = [_hand(p.held) for p in players]
+        self._hands = [
+            _hand(p.held) if p is not None and p.held_seen else self._hands[i]
+            for i, p in enumerate(players)
+        ]
+        self._hands_seen = [p is not None and p.held_seen for p in players]
         self._reindex()
         self._goals()
 
@@ -620,14 +699,24 @@ def _tmm_hai(layout: Layout | None = None) -> Tracker:
 _REGISTRY["tmm-hai"] = _tmm_hai
 
 
+def _bayes(layout: Layout | None = None) -> Tracker:
+    from .bayes import BayesTracker
+
+    return BayesTracker(layout)
+
+
+_REGISTRY["bayes"] = _bayes
+
+
 def tracker_names() -> tuple[str, ...]:
     """The registered tracker names."""
     return tuple(_REGISTRY)
 
 
 def make_tracker(name: str | Tracker, layout: Layout | None = None) -> Tracker:
-    """A new tracker by name ("paper-lp", "lp" or "tmm-hai", the study software's model alone;
-    its three-model chain is ``BeliefChain(..., tracker="tmm-hai")``); a Tracker instance is
+    """A new tracker by name ("paper-lp", "lp", "bayes", the probabilistic tracker of
+    :mod:`overcooked_po.belief.bayes`, or "tmm-hai", the study software's model alone; its
+    three-model chain is ``BeliefChain(..., tracker="tmm-hai")``); a Tracker instance is
     returned as is.
 
     Raises RegistryError listing the known names for an unknown name.

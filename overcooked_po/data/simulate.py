@@ -45,7 +45,7 @@ from ..core.layout import Layout
 from ..core.rules import Event, step
 from ..core.state import GameState
 from ..envs.encoding import GridEncoder
-from ..visibility import View, observe
+from ..visibility import PAPER, ObservationLike, ObservationModel, View, observe
 from .episode import DataError, EpisodeWriter
 
 if TYPE_CHECKING:
@@ -102,7 +102,8 @@ def _play_round(task: dict[str, Any]) -> str:
         int(s.generate_state(1)[0]) for s in np.random.SeedSequence(round_seed).spawn(3)
     )
     params = HumanParams.from_json(task["params"])
-    human = SimulatedHuman(params, seed=human_seed)
+    model = ObservationModel.parse(task.get("observation", "paper"))
+    human = SimulatedHuman(params, seed=human_seed, observation=model)
     robot_name = task["robot"]
     robot_view = task["robot_view"]
     if robot_name == "astar":
@@ -127,6 +128,7 @@ def _play_round(task: dict[str, Any]) -> str:
         "sagat": {"every_s": schedule.every_s, "n_questions": schedule.n_questions,
                   "seed": schedule_seed},
         "human_seed": human_seed,
+        **({} if model is PAPER else {"observation": str(model)}),
     }
     views = {"agent_0": robot_view, "agent_1": params.view}
     agent_names = {"agent_0": robot_name, "agent_1": "human"}
@@ -136,7 +138,7 @@ def _play_round(task: dict[str, Any]) -> str:
                        meta=meta, overwrite=True, created=task["created"],
                        compress=True) as writer:
         for t in range(layout.horizon):
-            infos = [_info(layout, state, events, i, v) for i, v in
+            infos = [_info(layout, state, events, i, v, model) for i, v in
                      enumerate((robot_view, params.view))]
             if schedule.is_pause(t):
                 human.perceive(infos[1])
@@ -156,9 +158,9 @@ def _play_round(task: dict[str, Any]) -> str:
 
 
 def _info(layout: Layout, state: GameState, events: list[Event], agent: int,
-          view: str) -> dict[str, Any]:
+          view: str, model: ObservationModel = PAPER) -> dict[str, Any]:
     """The env's per-agent info dict for one tick."""
-    seen = observe(layout, state, agent, view)
+    seen = observe(layout, state, agent, view, model)
     return {"symbolic": seen, "visible_mask": seen.mask, "events": events,
             "agent_index": agent, "state": state, "layout": layout}
 
@@ -203,6 +205,7 @@ def simulate_study(
     overwrite: bool = False,
     resume: bool = False,
     robot_kwargs: dict[str, Any] | None = None,
+    observation: ObservationLike = "paper",
 ) -> Path:
     """Run the paper's protocol for ``n_participants`` simulated participants on each of
     ``layouts`` and write the study folder ``out_dir``; returns its path.
@@ -219,11 +222,15 @@ def simulate_study(
     ``resume`` (which keeps the rounds already written, e.g. by an interrupted run with the
     same arguments, and plays the missing ones). ``robot_kwargs`` go to
     ``agents.make_policy`` for a robot other than ``"astar"`` (e.g. ``trust_pickle=True``).
+    ``observation`` is the observation model (RULES §11) the participants and the robot see the
+    world under (default ``"paper"``); any other model is written into every header's
+    ``meta["observation"]`` and the manifest's settings (files without it are ``"paper"``).
     """
     from agents.human import HumanPopulation
 
     from .study import episode_files
 
+    model = ObservationModel.parse(observation)
     names = _check_args(n_participants, layouts, workers, horizon)
     user_view = str(View.parse(user_view))
     robot_view = str(View.parse(robot_view))
@@ -253,7 +260,7 @@ def simulate_study(
                 "round_seed": _round_seed(seed, i, name), "seed": seed,
                 "params": params.to_json(), "robot": robot, "robot_view": robot_view,
                 "horizon": horizon, "out_dir": str(out), "created": created,
-                "robot_kwargs": dict(robot_kwargs or {}),
+                "robot_kwargs": dict(robot_kwargs or {}), "observation": str(model),
             })
     todo = [t for t in tasks if not (resume and (out / t["file"]).is_file())]
     bar = _progress(len(todo), progress)
@@ -275,7 +282,8 @@ def simulate_study(
         "version": _version(),
         "settings": {"n_participants": n_participants, "layouts": names, "seed": seed,
                      "robot": robot, "robot_view": robot_view, "user_view": user_view,
-                     "horizon": horizon},
+                     "horizon": horizon,
+                     **({} if model is PAPER else {"observation": str(model)})},
         "population": repr(population),
         "files": [t["file"] for t in tasks],
     }

@@ -7,6 +7,7 @@ from .encoding import (
     max_visible_objects,
     symbolic_space,
 )
+from .features import feature_space, featurize
 from .gym_env import DEFAULT_PARTNER, OvercookedPOEnv
 from .parallel import OvercookedPOParallelEnv, env, parallel_env
 
@@ -17,6 +18,8 @@ __all__ = [
     "OvercookedPOParallelEnv",
     "SymbolicEncoder",
     "env",
+    "feature_space",
+    "featurize",
     "grid_channel_names",
     "max_visible_objects",
     "parallel_env",

@@ -24,13 +24,17 @@ for the observing agent ("self") and then the other agents in index order:
 
 With two players these are the 26 channels of Overcooked-AI plus ``visible``. Held objects are
 encoded at the holder's cell. In an agent's observation every loose object (on a counter, or a
-soup in a pot) outside its view is removed; terrain, every player and every held object are
-always present.
+soup in a pot) outside its view is removed; under the paper's observation model terrain, every
+player and every held object are always present. Other models (``visibility.ObservationModel``,
+RULES §11) zero the channels of what they hide: a hidden agent's ``player_<k>`` channels, the
+object channels of what it holds, and, with ``pots="always"``, keep soups in pots out of view.
 
 Symbolic observation
 --------------------
 A ``gymnasium.spaces.Dict`` of fixed-size integer arrays (see :func:`symbolic_space`):
-players' cells, facings and held objects; up to :func:`max_visible_objects` visible loose
+players' cells, facings and held objects (zeros for what the observation model hides; with a
+model other than ``paper`` two more keys, ``player_seen`` and ``player_held_seen``, say which);
+up to :func:`max_visible_objects` visible loose
 objects (sorted by cell, row-major) with kind, cell, ingredient counts and cook state, and a
 validity mask; the visible mask. Kinds are coded 0 none, 1 onion, 2 tomato, 3 dish, 4 soup;
 facings 0 N, 1 S, 2 E, 3 W.
@@ -47,6 +51,7 @@ from gymnasium import spaces
 
 from ..core.layout import Layout, all_recipes
 from ..core.state import ORIENTATIONS
+from ..visibility import PAPER, ObservationModel
 
 FACING_NAMES = ("N", "S", "E", "W")
 TERRAIN_CHANNELS = (
@@ -177,12 +182,16 @@ class GridEncoder:
         layer: np.ndarray,
         mask: np.ndarray,
         observer: int,
+        objects_mask: np.ndarray | None = None,
     ) -> np.ndarray:
         """The observation of ``observer`` from the world's :meth:`object_layer`, masked by its
-        visible ``mask``: the same tensor as :meth:`encode` of its Observation, computed with
-        one array product instead of a loop over objects."""
+        visible ``mask`` (or by ``objects_mask``, the cells whose loose objects it sees, when
+        that differs from the mask): the same tensor as :meth:`encode` of its Observation,
+        computed with one array product instead of a loop over objects. ``players`` entries
+        may be None (agents the observation model hides)."""
         out = self._template.copy()
-        np.multiply(layer, mask, out=out[self._objects])
+        np.multiply(layer, mask if objects_mask is None else objects_mask,
+                    out=out[self._objects])
         out[self._visible] = mask
         self._players(out.reshape(-1), players, observer)
         if self.horizon - timestep < URGENCY_TICKS:
@@ -193,6 +202,8 @@ class GridEncoder:
         n, w, hw = self.n_players, self._w, self._hw
         rank = self._rank[observer]
         for j, p in enumerate(players):
+            if p is None:
+                continue
             x, y = p.position
             cell = y * w + x
             r = rank[j]
@@ -238,7 +249,7 @@ def max_visible_objects(layout: Layout) -> int:
     return len(layout.counter_positions) + len(layout.pot_positions)
 
 
-def symbolic_space(layout: Layout, horizon: int) -> spaces.Dict:
+def symbolic_space(layout: Layout, horizon: int, observation: Any = "paper") -> spaces.Dict:
     """The Dict space of symbolic observations (cells, ticks and counts as int64).
 
     Keys: ``timestep`` (1,), ``agent_index`` (1,), ``player_positions`` (n, 2) ``(x, y)``,
@@ -247,8 +258,11 @@ def symbolic_space(layout: Layout, horizon: int) -> spaces.Dict:
     ``object_kinds`` (M,), ``object_positions`` (M, 2), ``object_ingredients`` (M, 2),
     ``object_cooking_tick`` (M,) (-1 idle or no soup), ``object_cook_time`` (M,) (-1 idle),
     ``visible`` (height, width) 0/1. ``M`` is :func:`max_visible_objects`; unused rows are 0
-    (cook fields -1).
+    (cook fields -1). With an ``observation`` model other than ``"paper"``: ``player_seen``
+    (n,) and ``player_held_seen`` (n,), 1 where the agent's cell (its hands) is observed; the
+    player rows of what is hidden are 0.
     """
+    model = ObservationModel.parse(observation)
     n = layout.n_players
     h, w = layout.shape
     m = max_visible_objects(layout)
@@ -262,8 +276,13 @@ def symbolic_space(layout: Layout, horizon: int) -> spaces.Dict:
             dtype=np.int64,
         )
 
+    extra = {} if model is PAPER else {
+        "player_seen": box(0, 1, (n,)),
+        "player_held_seen": box(0, 1, (n,)),
+    }
     return spaces.Dict(
         {
+            **extra,
             "timestep": box(0, horizon, (1,)),
             "agent_index": box(0, n - 1, (1,)),
             "player_positions": box(0, cell_high, (n, 2)),
@@ -284,8 +303,9 @@ def symbolic_space(layout: Layout, horizon: int) -> spaces.Dict:
 class SymbolicEncoder:
     """Fills the arrays of :func:`symbolic_space` from a ``visibility.Observation``."""
 
-    def __init__(self, layout: Layout, horizon: int) -> None:
+    def __init__(self, layout: Layout, horizon: int, observation: Any = "paper") -> None:
         self.horizon = horizon
+        self.model = ObservationModel.parse(observation)
         self.max_objects = max_visible_objects(layout)
         self.n_players = layout.n_players
         self._max_time = longest_cook_time(layout)
@@ -294,7 +314,8 @@ class SymbolicEncoder:
         """Fresh arrays for an observation (``visibility.Observation``) of agent ``observer``."""
         players = np.array(
             [
-                (*p.position, _FACING_INDEX[p.orientation], *_held_row(p.held))
+                (0, 0, 0, 0, 0, 0) if p is None
+                else (*p.position, _FACING_INDEX[p.orientation], *_held_row(p.held))
                 for p in observation.players
             ],
             np.int64,
@@ -306,7 +327,14 @@ class SymbolicEncoder:
         objects[:, 6:] = -1
         if seen:
             objects[: len(seen)] = [_object_row(o, top) for o in seen]
+        extra = {} if self.model is PAPER else {
+            "player_seen": np.array([p is not None for p in observation.players], np.int64),
+            "player_held_seen": np.array(
+                [p is not None and p.held_seen for p in observation.players], np.int64
+            ),
+        }
         return {
+            **extra,
             "timestep": np.array([min(observation.timestep, self.horizon)], np.int64),
             "agent_index": np.array([observer], np.int64),
             "player_positions": players[:, 0:2],

@@ -38,7 +38,8 @@ class OvercookedPOEnv(gymnasium.Env):
 
     Observation:
         The learner's observation (``obs_type="grid"``: float32 ``(channels, height, width)``;
-        ``"symbolic"``: a Dict of int64 arrays), seen through ``view``.
+        ``"symbolic"``: a Dict of int64 arrays; ``"features"``: Overcooked-AI's float32
+        feature vector, :mod:`overcooked_po.envs.features`), seen through ``view``.
 
     Actions:
         ``Discrete(6)``: 0 N, 1 S, 2 E, 3 W, 4 STAY, 5 INTERACT.
@@ -66,11 +67,15 @@ class OvercookedPOEnv(gymnasium.Env):
             from this env's RNG.
         partner_view: the partners' view (default ``"D4"``).
         horizon: episode length in ticks (default: the layout's).
-        obs_type: ``"grid"`` or ``"symbolic"``.
+        obs_type: ``"grid"``, ``"symbolic"`` or ``"features"``.
         render_mode: None, ``"rgb_array"`` or ``"human"`` (needs pygame, the ``render`` extra).
         line_of_sight: occlusion by the terrain for every view.
         partner_kwargs: keyword arguments for ``make_policy`` when partners are given by name
             or class.
+        observation: the observation model of every seat (``"paper"`` by default,
+            ``"strict"``, parts, ``"+los"``; RULES.md §11): the learner's observation and
+            info and each partner's own observation follow it; ``info["state"]`` stays the
+            truth.
         infos, action_mask, action_mask_in_obs, resample_layout, layout_sampler: as in
             :class:`~overcooked_po.envs.parallel.OvercookedPOParallelEnv` (``infos="small"``
             shrinks the learner's info; partners still get full infos).

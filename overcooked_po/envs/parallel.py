@@ -30,7 +30,10 @@ from ..core.state import GameState
 from ..layouts import load
 from ..layouts.procedural import generate, is_spec, parse_spec
 from ..visibility import (
+    PAPER,
     USER_VIEW,
+    ObservationLike,
+    ObservationModel,
     SeenObject,
     SeenPlayer,
     View,
@@ -40,9 +43,10 @@ from ..visibility import (
     observe,
 )
 from .encoding import GridEncoder, SymbolicEncoder, symbolic_space
+from .features import feature_space, featurize, featurize_all
 from .masks import action_mask as legal_mask
 
-OBS_TYPES = ("grid", "symbolic")
+OBS_TYPES = ("grid", "symbolic", "features")
 #: ``infos`` options: ``full`` (every key below) or ``small`` (plain numbers and the mask).
 INFO_MODES = ("full", "small")
 #: ``action_mask`` options: ``ones`` (every action allowed) or ``legal`` (``envs.masks``).
@@ -63,9 +67,11 @@ class OvercookedPOParallelEnv(ParallelEnv):
     Description:
         Overcooked-AI's cooperative cooking game (RULES.md §1) on a kitchen of
         ``overcooked_po.layouts`` (the study's RSMM kitchens or the classic ones). Each agent sees
-        the world through its own view (``V``/``O``/``D`` with a radius in cells, or ``full``):
-        terrain, every agent and every held object are always seen; loose objects (on counters,
-        soups in pots) only inside the view.
+        the world through its own view (``V``/``O``/``D`` with a radius in cells, or ``full``)
+        under an observation model (RULES.md §11). Under ``observation="paper"`` (the
+        default) terrain, every agent and every held object are always seen; loose objects (on
+        counters, soups in pots) only inside the view. ``"strict"`` shows other agents, what
+        they hold and pot contents only inside the view; the parts can be set one by one.
 
     Agents:
         ``agent_0`` (A0, the robot in the paper), ``agent_1`` (A1, the human), and
@@ -76,6 +82,11 @@ class OvercookedPOParallelEnv(ParallelEnv):
         lossless channels in the agent's perspective plus a visibility channel (see
         :mod:`overcooked_po.envs.encoding`; Overcooked-AI's own layout is ``(width, height,
         channels)``). ``obs_type="symbolic"``: a Dict of fixed-size int64 arrays.
+        ``obs_type="features"``: float32 ``(96,)`` for two players, Overcooked-AI 1.1.0's
+        ``featurize_state`` vector (:mod:`overcooked_po.envs.features`, 2 pots, its default
+        planner), computed from the world as the agent sees it: loose objects outside its view
+        are left out (an unseen pot reads as empty); it needs a model that shows every agent and
+        held item (``"paper"``, with or without ``pots=always`` and ``+los``).
 
     Actions:
         ``Discrete(6)``: 0 N, 1 S, 2 E, 3 W, 4 STAY, 5 INTERACT.
@@ -108,13 +119,14 @@ class OvercookedPOParallelEnv(ParallelEnv):
             None (``"D4"`` for all).
         horizon: episode length in ticks (default: the layout's, 930 for the graded study
             kitchens, 600 for the practice kitchens, 400 for the classic ones).
-        obs_type: ``"grid"`` or ``"symbolic"``.
+        obs_type: ``"grid"``, ``"symbolic"`` or ``"features"``.
         render_mode: None, ``"rgb_array"`` or ``"human"`` (pygame, the ``render`` extra;
             ``metadata["render_modes"]`` lists ``"human"`` only where pygame is installed).
         line_of_sight: switch on occlusion by the terrain for every view (like ``"D4+los"``).
         infos: ``"full"`` (default) or ``"small"`` (see Infos).
         action_mask: ``"ones"`` (default: every action allowed) or ``"legal"``: 0 for the
-            actions that change nothing (:mod:`overcooked_po.envs.masks`).
+            actions that change nothing, judged from what the agent observes under the
+            observation model (:mod:`overcooked_po.envs.masks`).
         action_mask_in_obs: observations become a Dict ``{"observation": ..., "action_mask":
             int8 (6,)}`` (for MaskablePPO / RLlib); implies ``action_mask="legal"``.
         render_cell_px: pixels per cell of rendered frames (default 64).
@@ -124,6 +136,12 @@ class OvercookedPOParallelEnv(ParallelEnv):
             every reset; its kitchens must have the first kitchen's size, players and spaces.
         agent_id_channel: grid observations get one more channel, last, filled with the
             agent's index (0 for agent_0, 1 for agent_1, ...), for policies shared by seats.
+        observation: the observation model, ``"paper"`` (default), ``"strict"``, either with
+            ``"+los"``, a compact string such as ``"agents=in_view,held=always"`` or a dict of
+            parts (``visibility.ObservationModel``). Grid channels, the symbolic observation
+            and ``infos["symbolic"]`` (players hidden by the model are None there) follow it;
+            ``state()`` and ``infos["state"]`` stay the full truth. ``observation_model`` holds
+            the parsed model.
 
     ``reset(seed=..., options={"state": GameState})`` may start from a given state of the
     layout (checked by ``core.checks.check_state``). The game itself draws no random numbers;
@@ -156,7 +174,10 @@ class OvercookedPOParallelEnv(ParallelEnv):
         resample_layout: bool = False,
         layout_sampler: Callable[[np.random.Generator], Any] | None = None,
         agent_id_channel: bool = False,
+        observation: ObservationLike = "paper",
     ) -> None:
+        #: The observation model (RULES.md §11) every agent observes under.
+        self.observation_model: ObservationModel = ObservationModel.parse(observation)
         if infos not in INFO_MODES:
             raise OvercookedPOError(f"unknown infos {show(infos)}; valid: {', '.join(INFO_MODES)}")
         if action_mask not in MASK_MODES:
@@ -190,6 +211,14 @@ class OvercookedPOParallelEnv(ParallelEnv):
         if obs_type not in OBS_TYPES:
             raise ObservationError(f"unknown obs_type {obs_type!r}; valid: {', '.join(OBS_TYPES)}")
         self.obs_type = obs_type
+        if obs_type == "features" and (
+            self.observation_model.hides_agents or self.observation_model.hides_held
+        ):
+            raise ObservationError(
+                "obs_type='features' needs a model that shows every agent and held item "
+                "(agents=always, held=always: 'paper', 'pots=always', either with '+los'), got "
+                f"observation={str(self.observation_model)!r}"
+            )
         if render_mode is not None and render_mode not in RENDER_MODES:
             raise OvercookedPOError(
                 f"unknown render_mode {show(render_mode)}; valid: None, {', '.join(RENDER_MODES)}"
@@ -208,16 +237,26 @@ class OvercookedPOParallelEnv(ParallelEnv):
         self.possible_agents: list[str] = [f"agent_{i}" for i in range(base.n_players)]
         self.agents: list[str] = []
         self._index = {a: i for i, a in enumerate(self.possible_agents)}
-        self._line_of_sight = bool(line_of_sight)
+        model = self.observation_model
+        self._line_of_sight = bool(line_of_sight) or model.line_of_sight
         self.set_views(views)
         self._grid = GridEncoder(base, self.horizon)
-        self._symbolic = SymbolicEncoder(base, self.horizon) if obs_type == "symbolic" else None
+        self._symbolic = (
+            SymbolicEncoder(base, self.horizon, model) if obs_type == "symbolic" else None
+        )
+        pots = np.zeros(base.shape, bool)
+        for x, y in base.pot_positions:
+            pots[y, x] = True
+        self._pot_cells = pots if model.pots == "always" else None
         self.observation_spaces = {
             a: self._grid.observation_space()
             if self._symbolic is None
-            else symbolic_space(base, self.horizon)
+            else symbolic_space(base, self.horizon, model)
             for a in self.possible_agents
         }
+        if obs_type == "features":
+            self.observation_spaces = {a: feature_space(base) for a in self.possible_agents}
+        self._features: np.ndarray | None = None
         self._inner_space = self.observation_spaces[self.possible_agents[0]]
         if agent_id_channel:
             n = base.n_players
@@ -482,19 +521,30 @@ class OvercookedPOParallelEnv(ParallelEnv):
         infos: dict[str, dict[str, Any]] = {}
         small = self._full_agents if self._small_infos else None
         legal, in_obs, agent_id = self._legal, self._mask_in_obs, self._agent_id
+        model = self.observation_model
+        paper = model is PAPER
+        pot_cells = self._pot_cells
+        self._features = None  # this tick's full-view feature rows, shared by the agents
         for i, agent in enumerate(self.possible_agents):
             p = state.players[i]
             mask = self._tables[i].mask(p.position, p.orientation).copy()
             full = small is None or agent in small
-            if full or symbolic is not None:
-                seen = make_observation(layout, t, i, self._views[i], players, self._loose, mask)
-            if symbolic is None:
-                obs[agent] = grid.encode_masked(t, players, self._layer, mask, i)
+            if full or symbolic is not None or not paper:
+                seen = make_observation(layout, t, i, self._views[i], players, self._loose, mask,
+                                        model)
+            if self.obs_type == "features":
+                obs[agent] = self._feature_obs(mask if pot_cells is None else mask | pot_cells, i)
+            elif symbolic is None:
+                obs[agent] = grid.encode_masked(
+                    t, players if paper else seen.players, self._layer, mask, i,
+                    None if pot_cells is None else mask | pot_cells,
+                )
                 if agent_id:
                     obs[agent] = np.concatenate([obs[agent], self._id_planes[i]])
             else:
                 obs[agent] = symbolic.encode(seen, i)
-            allowed = legal_mask(layout, state, i) if legal else _ACTION_MASK.copy()
+            allowed = (legal_mask(layout, state, i, None if paper else seen) if legal
+                       else _ACTION_MASK.copy())
             if in_obs:
                 obs[agent] = {"observation": obs[agent], "action_mask": allowed.copy()}
             if not full:
@@ -518,6 +568,19 @@ class OvercookedPOParallelEnv(ParallelEnv):
                 "shaped_reward": float(shaped[i]),
             }
         return obs, infos
+
+    def _feature_obs(self, seen_cells: np.ndarray, i: int) -> np.ndarray:
+        """Agent ``i``'s feature vector (``envs.features``) of the world as it sees it: loose
+        objects on cells outside ``seen_cells`` ((height, width) bool) are left out, so an
+        unseen pot reads as empty and unseen counter items are not targets."""
+        state = self._state
+        if seen_cells.all():
+            if self._features is None:
+                self._features = featurize_all(self.layout, state)
+            return self._features[i].copy()
+        objects = {pos: o for pos, o in state.objects.items() if seen_cells[pos[1], pos[0]]}
+        world = GameState._of(state.players, objects, state.timestep, state.next_id)
+        return featurize(self.layout, world, i)
 
     # -- state, rendering -----------------------------------------------------------------------
     @property

@@ -27,6 +27,14 @@ Conventions (with the fixes RULES marks):
   "Center-ish" (the center column) or "Right half"; an agent on the center row or the center
   column is "Center or In-Between", otherwise the corner of its row band and side. Each is an
   option that scores best against the fact itself.
+* "No idea" where the belief has no basis: under observation models that hide agents
+  (RULES §11) an agent whose cell was never observed (``BelievedAgent.pose_known``) has no
+  location, and a teammate whose hands were never observed (``held_known``) no activity. Such
+  an answer's fact has no cell (``LocationFact(None, None)``) or the activity "No idea"; it
+  scores 0 against every option.
+* Stated confidence (:func:`answer_with_confidence`, for beliefs that state probabilities such
+  as the ``bayes`` tracker's): yes/no "Definite" at p >= 0.9, "Likely" at p >= 0.6, else "No
+  idea"; other questions their most likely option, "No idea" below p = 0.6.
 """
 
 from __future__ import annotations
@@ -43,6 +51,7 @@ from ..core.state import INGREDIENTS, Pos
 from .questions import (
     ACTIVITIES,
     ALL_QUERIES,
+    NO_IDEA,
     POT_FULLNESS_OPTIONS,
     POT_STATUS_OPTIONS,
     SOUPS_REMAINING_OPTIONS,
@@ -288,7 +297,10 @@ def _ingredient_available(s: _Summary, kind: str) -> tuple[str, Fact]:
 
 
 def _agent_location(s: _Summary, variant: str) -> tuple[str, Fact]:
-    x, y = s.belief.agents[s.subject(variant)].position
+    agent = s.belief.agents[s.subject(variant)]
+    if agent.seen_tick < 0:
+        return NO_IDEA, LocationFact(None, None)
+    x, y = agent.position
     region = s.tables.regions[y][x]
     return agent_location_option(region), LocationFact((x, y), region)
 
@@ -312,7 +324,10 @@ def _pot_status(s: _Summary, variant: str) -> tuple[str, Fact]:
 
 
 def _agent_activity(s: _Summary, variant: str) -> tuple[str, Fact]:
-    held = s.held[s.subject(variant)]
+    subject = s.subject(variant)
+    held = s.held[subject]
+    if variant != "you" and s.belief.agents[subject].held_tick < 0:
+        return NO_IDEA, ActivityFact(NO_IDEA, None)
     if held == "soup":
         activity = BRINGING_SOUP
     elif held == "dish":
@@ -380,3 +395,53 @@ def answer_all(belief: Belief, respondent: int = DEFAULT_RESPONDENT) -> dict[Que
         option, fact = _RULES[q.question_id](s, q.variant)
         out[q] = Answer(q.question_id, q.variant, option, fact)
     return out
+
+
+# -- stated confidence ---------------------------------------------------------------------
+
+#: A yes/no answer is "Definite" at this probability of its side or above.
+DEFINITE_AT = 0.9
+#: A yes/no answer is "Likely" from this probability up to :data:`DEFINITE_AT`; below it, and
+#: for any other question when its most likely option is below it, the answer is "No idea".
+LIKELY_AT = 0.6
+
+
+def option_probabilities(question: QueryLike, belief: Belief,
+                         respondent: int = DEFAULT_RESPONDENT) -> dict[str, float] | None:
+    """The belief's probability of each option of ``question`` being the true answer ("No
+    idea" left out; ``ingredient_available`` as "Definite YES" / "Definite NO"), for beliefs
+    that state probabilities (an ``option_probabilities(query, respondent)`` method, as the
+    ``bayes`` tracker's :class:`~overcooked_po.belief.BayesBelief`); None for the others."""
+    hook = getattr(belief, "option_probabilities", None)
+    return None if hook is None else hook(as_query(question), respondent)
+
+
+def answer_with_confidence(question: QueryLike, belief: Belief,
+                           respondent: int = DEFAULT_RESPONDENT) -> tuple[str, float | None]:
+    """The option a belief states with its confidence, and that confidence (probability).
+
+    For a belief with :func:`option_probabilities`: a yes/no question answers "Definite" when
+    the more likely side has p >= :data:`DEFINITE_AT`, "Likely" when p >= :data:`LIKELY_AT`,
+    else "No idea"; any other question answers its most likely option (a location: the most
+    likely region; ties in option order), or "No idea" when that option's p < :data:`LIKELY_AT`
+    and the question offers "No idea". Other beliefs give the LP answer and None.
+    """
+    q = as_query(question)
+    probs = option_probabilities(q, belief, respondent)
+    if probs is None:
+        return answer(q, belief, respondent).option, None
+    if q.question_id == "ingredient_available":
+        yes, no = probs.get(DEFINITE_YES, 0.0), probs.get(DEFINITE_NO, 0.0)
+        side, p = ("YES", yes) if yes >= no else ("NO", no)
+        if p >= DEFINITE_AT:
+            return f"Definite {side}", p
+        return (f"Likely {side}", p) if p >= LIKELY_AT else (NO_IDEA, p)
+    options = q.options
+    best = max((o for o in options if o in probs), key=lambda o: (probs[o], -options.index(o)),
+               default=None)
+    if best is None:
+        return answer(q, belief, respondent).option, None
+    p = probs[best]
+    if p < LIKELY_AT and NO_IDEA in options:
+        return NO_IDEA, p
+    return best, p

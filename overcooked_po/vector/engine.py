@@ -34,7 +34,15 @@ from ..core.rules import EVENT_KINDS, Event
 from ..core.state import ORIENTATIONS, GameState, Obj, Player
 from ..envs.encoding import URGENCY_TICKS, grid_channel_names, longest_cook_time
 from ..layouts import load
-from ..visibility import USER_VIEW, View, ViewLike, mask_table
+from ..visibility import (
+    PAPER,
+    USER_VIEW,
+    ObservationLike,
+    ObservationModel,
+    View,
+    ViewLike,
+    mask_table,
+)
 
 KINDS = (None, "onion", "tomato", "dish", "soup")
 NONE, ONION, TOMATO, DISH, SOUP = range(5)
@@ -78,6 +86,8 @@ class VectorEngine:
     layout's) only sets when the ``urgency`` channel switches on and what :meth:`truncated`
     reports: games are never stopped by the engine. ``views``: one view per agent for
     :meth:`observe` (a dict ``agent_<k>`` -> view, one view for all, or None for ``"D4"``).
+    ``observation``: the observation model of every agent's :meth:`observe` (RULES §11;
+    ``"paper"``, ``"strict"``, parts or an ``ObservationModel``; default ``"paper"``).
     All games start from the layout's start state.
     """
 
@@ -87,7 +97,9 @@ class VectorEngine:
         n_games: int,
         horizon: int | None = None,
         views: Mapping[str, ViewLike] | ViewLike | None = None,
+        observation: ObservationLike = "paper",
     ) -> None:
+        self.observation: ObservationModel = ObservationModel.parse(observation)
         base = load(layout)
         if horizon is not None:
             base = base.replace(horizon=horizon)  # checked like every layout setting
@@ -165,6 +177,8 @@ class VectorEngine:
         self._base = np.zeros((self._var, c), np.float32)
         self._base[5 * n : self._var] = template
         self._max_time = longest_cook_time(layout)
+        #: offsets of the pot cells in each of the 9 object channels (flat ``channel * c + cell``)
+        self._pot_offsets = (np.arange(9)[:, None] * c + self._pots).reshape(-1)
         self._ranks = [np.array([0 if j == i else 1 + j - (j > i) for j in range(n)], np.int64)
                        for i in range(n)]
 
@@ -182,7 +196,7 @@ class VectorEngine:
             specs = [views.get(a, USER_VIEW) for a in agents]
         else:
             specs = [views] * self.n_players
-        parsed = [View.parse(s) for s in specs]
+        parsed = [self.observation.view(s) for s in specs]
         layout, c = self.layout, self.n_cells
         need = 144 * len(self._floor) * c
         if need > MASK_BUDGET:
@@ -660,19 +674,37 @@ class VectorEngine:
             out = out.reshape(n, self.n_channels, c)
         pos, ori = self.pos[idx], self.ori[idx]
         mask = self._masks[agent][pos[:, agent], ori[:, agent]]  # (n, 9 * cells)
+        model = self.observation
+        objects_mask = mask
+        if model.pots_always and self._pots.size:
+            objects_mask = mask.copy()
+            objects_mask[:, self._pot_offsets] = 1
         out[:, :var] = self._base
         layer = self._layer if games is None else self._layer[idx]
         objects = out[:, var : var + 9].reshape(n, 9 * c)
-        np.multiply(layer.reshape(n, 9 * c), mask, out=objects)
+        np.multiply(layer.reshape(n, 9 * c), objects_mask, out=objects)
         urgent = self.horizon - self.timestep[idx] < URGENCY_TICKS
         out[:, var + 9] = urgent[:, None]
         out[:, var + 10] = mask[:, :c]
         flat = out.reshape(n, -1)
         rank = self._ranks[agent]
-        flat[np.arange(n)[:, None], np.concatenate(
-            (rank * c + pos, (p + 4 * rank + ori) * c + pos), axis=1)] = 1
+        every = np.arange(n)[:, None]
+        cells = np.concatenate((rank * c + pos, (p + 4 * rank + ori) * c + pos), axis=1)
         rows, offsets, values = self._held_entries(None if games is None else idx)
-        flat[rows, offsets] = values
+        if model is PAPER or not (model.hides_agents or model.hides_held):
+            flat[every, cells] = 1
+            flat[rows, offsets] = values
+            return out.reshape(shape)
+        # other agents outside the view: hidden (agents), or only what they hold (held)
+        seen = (mask[every, pos] > 0) | (np.arange(p) == agent)
+        if model.hides_agents:
+            keep = np.concatenate((seen, seen), axis=1)
+            flat[np.broadcast_to(every, keep.shape)[keep], cells[keep]] = 1
+        else:
+            flat[every, cells] = 1
+        holder = offsets % c
+        shown = (holder == pos[rows, agent]) | (mask[rows, holder] > 0)
+        flat[rows[shown], offsets[shown]] = values[shown]
         return out.reshape(shape)
 
     @property

@@ -26,12 +26,13 @@ import numpy as np
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from ..core.errors import ActionError, LayoutError, OvercookedPOError, StateError
+from ..core.errors import ActionError, LayoutError, ObservationError, OvercookedPOError, StateError
 from ..core.layout import Layout
 from ..core.rules import N_ACTIONS
 from ..envs.encoding import GridEncoder
+from ..envs.features import feature_space, featurize_batch
 from ..envs.parallel import check_seed
-from ..visibility import USER_VIEW, View, ViewLike
+from ..visibility import USER_VIEW, ObservationLike, View, ViewLike
 from .engine import VectorEngine, fresh
 from .partners import BatchPartner, make_partner
 
@@ -140,7 +141,9 @@ class OvercookedPOVectorEnv(VectorEnv):
 
     Observation:
         ``(num_envs, channels, height, width)`` float32: each game's grid observation of the
-        learner through ``view``, equal to the scalar env's.
+        learner through ``view``, equal to the scalar env's; with ``obs_type="features"``
+        ``(num_envs, 96)`` float32 for two players, Overcooked-AI's feature vectors
+        (:mod:`overcooked_po.envs.features`), equal to the scalar env's.
 
     Actions:
         ``MultiDiscrete([6] * num_envs)``: 0 N, 1 S, 2 E, 3 W, 4 STAY, 5 INTERACT.
@@ -156,6 +159,9 @@ class OvercookedPOVectorEnv(VectorEnv):
     Arguments:
         num_envs: number of games.
         layout, view, partner_view, horizon, line_of_sight: as ``OvercookedPO-v0``.
+        observation: the observation model of every seat (RULES §11): ``"paper"`` (default),
+            ``"strict"`` (the partner and what it holds are zero outside the learner's view),
+            parts or a ``visibility.ObservationModel``.
         partner: ``"random"`` (default), ``"stay"``, ``"batched-greedy"`` (a greedy cook for
             all games at once), a batch partner (:mod:`overcooked_po.vector.partners`), or a
             policy name or class (``"greedy"``, ``"astar"``: one policy per game, asked in a
@@ -163,6 +169,8 @@ class OvercookedPOVectorEnv(VectorEnv):
         learner_seat: the learner's agent index.
         autoreset_mode: ``"next_step"`` (default) or ``"same_step"``.
         partner_kwargs: keyword arguments for a partner given by name or class.
+        obs_type: ``"grid"`` (default) or ``"features"`` (the learner's; partners that
+            observe get grids).
     """
 
     metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": []}
@@ -179,10 +187,12 @@ class OvercookedPOVectorEnv(VectorEnv):
         line_of_sight: bool = False,
         autoreset_mode: Any = "next_step",
         partner_kwargs: Mapping[str, Any] | None = None,
+        observation: ObservationLike = "paper",
+        obs_type: str = "grid",
     ) -> None:
         n = _num_envs(num_envs)
         mode = _mode(autoreset_mode)
-        engine = VectorEngine(layout, n, horizon)
+        engine = VectorEngine(layout, n, horizon, observation=observation)
         p = engine.n_players
         if p < 2:
             raise LayoutError(
@@ -207,8 +217,8 @@ class OvercookedPOVectorEnv(VectorEnv):
         ]
         self.num_envs = n
         self.metadata = {**type(self).metadata, "autoreset_mode": mode}
-        encoder = GridEncoder(engine.layout, engine.horizon)
-        self.single_observation_space = encoder.observation_space()
+        self.obs_type = _obs_type(obs_type, engine)
+        self.single_observation_space = _space(self.obs_type, engine)
         self.single_action_space = gymnasium.spaces.Discrete(N_ACTIONS)
         self.observation_space = batch_space(self.single_observation_space, n)
         self.action_space = batch_space(self.single_action_space, n)
@@ -241,7 +251,7 @@ class OvercookedPOVectorEnv(VectorEnv):
                 partner.reset_games(np.flatnonzero(mask))
             self._batch.pending[mask] = False
         self._batch.started = True
-        return engine.observe(self.seat), {}
+        return self._observe(), {}
 
     def _partner_actions(self) -> np.ndarray:
         engine = self.engine
@@ -287,7 +297,7 @@ class OvercookedPOVectorEnv(VectorEnv):
             joint[:, self.partner_seats]
         )
         infos["partner_action"], infos["_partner_action"] = partner_action, infos["_sparse_reward"]
-        obs = engine.observe(s)
+        obs = self._observe()
         if self._batch.mode is AutoresetMode.SAME_STEP:
             done = terminated | truncated
             if done.any():
@@ -297,14 +307,41 @@ class OvercookedPOVectorEnv(VectorEnv):
                 engine.reset(idx)
                 for partner in self.partners:
                     partner.reset_games(idx)
-                obs[idx] = engine.observe(s, idx)
+                obs[idx] = self._observe(idx)
         return obs, rewards, terminated, truncated, infos
+
+    def _observe(self, games: np.ndarray | None = None) -> np.ndarray:
+        """The learner's observations in ``games`` (None: all)."""
+        if self.obs_type == "features":
+            return featurize_batch(self.engine, self.seat, games)
+        return self.engine.observe(self.seat, games)
 
     def __repr__(self) -> str:
         return (
             f"OvercookedPOVectorEnv({self.layout.name!r}, num_envs={self.num_envs}, "
             f"seat={self.seat}, views=[{', '.join(map(str, self.engine.views))}])"
         )
+
+
+def _obs_type(obs_type: Any, engine: VectorEngine) -> str:
+    """``obs_type`` checked: ``"grid"`` or ``"features"`` (under a model that shows every agent
+    and held item)."""
+    if obs_type not in ("grid", "features"):
+        raise ObservationError(f"unknown obs_type {obs_type!r}; valid: grid, features")
+    model = engine.observation
+    if obs_type == "features" and (model.hides_agents or model.hides_held):
+        raise ObservationError(
+            "obs_type='features' needs a model that shows every agent and held item "
+            f"(agents=always, held=always), got observation={str(model)!r}"
+        )
+    return obs_type
+
+
+def _space(obs_type: str, engine: VectorEngine) -> gymnasium.spaces.Box:
+    """One game's observation space."""
+    if obs_type == "features":
+        return feature_space(engine.layout)
+    return GridEncoder(engine.layout, engine.horizon).observation_space()
 
 
 def _with_los(views: list[View]) -> dict[str, View]:
@@ -324,7 +361,8 @@ class OvercookedPOVectorParallelEnv:
     module docstring says; agents never leave ``agents``.
 
     Arguments: ``num_envs``, ``layout``, ``views`` (as ``parallel_env``), ``horizon``,
-    ``line_of_sight``, ``autoreset_mode``.
+    ``line_of_sight``, ``autoreset_mode``, ``observation``, ``obs_type`` (as
+    :class:`OvercookedPOVectorEnv`; features are ``(num_envs, 96)`` for two players).
     """
 
     metadata = {"name": "overcooked_po_vector_v0", "autoreset_mode": AutoresetMode.NEXT_STEP}
@@ -337,10 +375,12 @@ class OvercookedPOVectorParallelEnv:
         horizon: int | None = None,
         line_of_sight: bool = False,
         autoreset_mode: Any = "next_step",
+        observation: ObservationLike = "paper",
+        obs_type: str = "grid",
     ) -> None:
         n = _num_envs(num_envs)
         mode = _mode(autoreset_mode)
-        engine = VectorEngine(layout, n, horizon, views)
+        engine = VectorEngine(layout, n, horizon, views, observation)
         if line_of_sight:
             engine.set_views(_with_los(engine.views))
         self.engine = engine
@@ -348,7 +388,8 @@ class OvercookedPOVectorParallelEnv:
         self.metadata = {**type(self).metadata, "autoreset_mode": mode}
         self.possible_agents = [f"agent_{i}" for i in range(engine.n_players)]
         self.agents = list(self.possible_agents)
-        space = GridEncoder(engine.layout, engine.horizon).observation_space()
+        self.obs_type = _obs_type(obs_type, engine)
+        space = _space(self.obs_type, engine)
         self.observation_spaces = dict.fromkeys(self.possible_agents, space)
         action = gymnasium.spaces.Discrete(N_ACTIONS)
         self.action_spaces = dict.fromkeys(self.possible_agents, action)
@@ -369,6 +410,9 @@ class OvercookedPOVectorParallelEnv:
 
     def _observe(self, games: np.ndarray | None = None) -> dict[str, np.ndarray]:
         engine = self.engine
+        if self.obs_type == "features":
+            return {a: featurize_batch(engine, i, games)
+                    for i, a in enumerate(self.possible_agents)}
         n = engine.n_games if games is None else len(games)
         block = fresh((len(self.possible_agents), n, *self.observation_spaces["agent_0"].shape))
         return {a: engine.observe(i, games, out=block[i])
