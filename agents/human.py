@@ -13,21 +13,41 @@ recorded study is at hand. It has three parts, each set by a named field of
   initial state (the preview participants see) and fed its own observation through its
   ``view`` (default D4), degraded in two ways before each update:
 
-  - *attention*: on most ticks it only takes in the cells within ``attention_radius`` cells of
-    itself, plus the pots while it carries an ingredient or a dish (what its goal needs); every
-    ``attend_every`` ticks it takes in its whole view. Unattended cells keep their old belief.
-  - *perception*: each object in the attended cells is missed with probability ``p_miss`` per
-    tick (removed from the observation, so the tracker sees its cell empty).
+  - *attention*, a moving spotlight: on most ticks it only takes in the cells within
+    ``attention_radius`` cells of itself (the spotlight moves with it), plus the pots while it
+    carries an ingredient or a dish (what its goal needs); every ``attend_every`` ticks it
+    takes in its whole view. Unattended cells keep their old belief.
+  - *perception*: an object in an attended cell at Euclidean distance ``r`` cells from the
+    participant is detected with probability ``1 / (1 + (r / detect_d50) ** DETECT_SLOPE)``
+    per tick (near objects are almost always seen, far ones often missed); an undetected one
+    is removed from the observation, so the tracker sees its cell empty.
 
-* **Answers.** Memory decays for what it has not seen: the confidence of a fact seen ``a``
-  seconds ago is ``0.5 ** (a / half_life_s)``. A question's confidence is that of the facts it
-  rests on (see :meth:`SimulatedHuman.confidence`). Below ``unsure_below`` the participant is
+* **Memory** (activation-based, after ACT-R's base-level learning): every tick a cell is
+  attended lays down a memory trace of strength ``1 / fps`` (one unit per second of looking)
+  whose contribution decays as a power law of its age, ``age_s ** -memory_decay``. A cell's
+  activation is ``A = ln(sum of its traces)``; a fact about the cell is retrieved with
+  probability ``1 / (1 + exp((retrieval_threshold - A) / retrieval_noise))`` (logistic noise
+  around a threshold). Long or repeated looks build strong memories that fade slowly; a glance
+  fades fast; and the forgetting curve is not exponential: the recall ratio between ages
+  ``t`` and ``2 t`` changes with ``t``. The power law is computed as a fixed mixture of
+  exponentials over the time scales :data:`TRACE_SCALES_S` (0.5 s to 2.3 h; within 10 % of
+  the exact power law for ages of 1 s to 2 min at the default decay), so a tick costs one
+  multiply-add per cell and time scale.
+
+* **Answers.** A question's confidence is the retrieval probability of the cells its facts
+  rest on (see :meth:`SimulatedHuman.confidence`). Below ``unsure_below`` the participant is
   unsure and says "No idea" with probability ``p_no_idea`` (where the question offers it).
   Otherwise it answers from its belief, except that with probability ``1 - confidence`` it
-  guesses a random option instead (a fading memory), and with probability ``p_wrong`` it picks
-  a neighbouring wrong option (a slip). Availability answers are
+  guesses a random option instead (a failed retrieval), and with probability ``p_wrong`` it
+  picks a neighbouring wrong option (a slip). Availability answers are
   "Definite" at confidence ``>= definite_above``, else "Likely". Response times are log-normal
   with median ``rt_median_s`` seconds, longer when unsure.
+
+This generating process is deliberately not the one of the ``pred`` memory models that are
+fitted to participants (:mod:`overcooked_po.belief.memory`: exponential forgetting with a
+half-life, a capacity of the most recently seen objects, a constant per-sighting miss rate),
+so that fitting such a model to simulated participants does not score it on its own
+assumptions.
 
 A participant with no noise (:meth:`HumanParams.ideal`) answers exactly as
 ``overcooked_po.sa.answer`` does from an LP tracker with its view. :class:`HumanPopulation`
@@ -53,6 +73,8 @@ from overcooked_po.sa import NO_IDEA, Query, answer, as_query
 from overcooked_po.sa.questions import QueryLike
 from overcooked_po.visibility import (
     Observation,
+    ObservationLike,
+    ObservationModel,
     View,
     make_observation,
     observe,
@@ -100,12 +122,16 @@ class HumanParams:
         mistake_p: probability (0..1) per tick of a uniformly random action instead.
     Perception and attention:
         view: its view (RULES §3), e.g. ``"D4"``.
-        p_miss: probability (0..1) per tick that an attended object in view is missed.
-        attention_radius: cells (>= 1, ``inf`` = its whole view) it takes in every tick.
+        detect_d50: cells (> 0, ``inf`` = perfect perception) at which an attended object is
+            detected with probability 0.5 per tick.
+        attention_radius: cells (>= 1, ``inf`` = its whole view) of the spotlight it takes in
+            every tick.
         attend_every: ticks (1..1000) between looks at its whole view.
     Memory:
-        half_life_s: seconds (> 0, ``inf`` = perfect memory) for the confidence of an unseen
-            fact to halve.
+        memory_decay: power-law exponent (0.05..1) of a trace's decay with its age in seconds.
+        retrieval_threshold: activation (a real number, ``-inf`` = perfect memory) at which a
+            fact is retrieved with probability 0.5.
+        retrieval_noise: logistic noise scale (> 0, at most 5) of retrieval.
         unsure_below: confidence (0..1) below which it is unsure of a fact.
     Answering:
         p_no_idea: probability (0..1) of answering "No idea" when unsure.
@@ -119,10 +145,12 @@ class HumanParams:
     reaction_ticks: int = 2
     mistake_p: float = 0.02
     view: str = "D4"
-    p_miss: float = 0.02
+    detect_d50: float = 8.0
     attention_radius: float = 3.0
     attend_every: int = 5
-    half_life_s: float = 15.0
+    memory_decay: float = 0.5
+    retrieval_threshold: float = 1.0
+    retrieval_noise: float = 0.4
     unsure_below: float = 0.5
     p_no_idea: float = 0.3
     p_wrong: float = 0.18
@@ -144,9 +172,13 @@ class HumanParams:
         _number("reaction_ticks", self.reaction_ticks, 0, 50, integer=True, unit=" of ticks")
         _number("attend_every", self.attend_every, 1, 1000, integer=True, unit=" of ticks")
         _number("attention_radius", self.attention_radius, 1, _INF, unit=" of cells")
-        _number("half_life_s", self.half_life_s, 0, _INF, open_low=True,
-                unit=" of seconds (inf: perfect memory)")
-        for name in ("mistake_p", "p_miss", "unsure_below", "p_no_idea", "p_wrong",
+        _number("detect_d50", self.detect_d50, 0, _INF, open_low=True,
+                unit=" of cells (inf: perfect perception)")
+        _number("memory_decay", self.memory_decay, 0.05, 1)
+        _number("retrieval_threshold", self.retrieval_threshold, -_INF, 20,
+                unit=" (-inf: perfect memory)")
+        _number("retrieval_noise", self.retrieval_noise, 0, 5, open_low=True)
+        for name in ("mistake_p", "unsure_below", "p_no_idea", "p_wrong",
                      "definite_above"):
             _number(name, getattr(self, name), 0, 1)
         _number("rt_median_s", self.rt_median_s, 0, 120, open_low=True, unit=" of seconds")
@@ -159,14 +191,15 @@ class HumanParams:
         """A participant without noise: perfect play, perception, attention and memory, and no
         response noise. It answers like an LP tracker with its view."""
         return cls(
-            policy=policy, reaction_ticks=0, mistake_p=0.0, view=view, p_miss=0.0,
-            attention_radius=_INF, attend_every=1, half_life_s=_INF, unsure_below=0.5,
+            policy=policy, reaction_ticks=0, mistake_p=0.0, view=view, detect_d50=_INF,
+            attention_radius=_INF, attend_every=1, retrieval_threshold=-_INF, unsure_below=0.5,
             p_no_idea=0.0, p_wrong=0.0, definite_above=0.8,
         )
 
     def to_json(self) -> dict[str, Any]:
-        """The fields as a JSON-safe dict (``inf`` written as the string ``"inf"``)."""
-        return {k: ("inf" if isinstance(v, float) and math.isinf(v) else v)
+        """The fields as a JSON-safe dict (infinities written as the strings ``"inf"`` and
+        ``"-inf"``)."""
+        return {k: (str(v) if isinstance(v, float) and math.isinf(v) else v)
                 for k, v in asdict(self).items()}
 
     @classmethod
@@ -178,13 +211,22 @@ class HumanParams:
             raise OvercookedPOError(
                 f"unknown HumanParams fields {unknown}; valid: {sorted(names)}"
             )
-        return cls(**{k: (_INF if v == "inf" else v) for k, v in d.items()})
+        return cls(**{k: (float(v) if v in ("inf", "-inf") else v) for k, v in d.items()})
 
 
 #: Nobody in a population is flawless: every participant slips at least this often (a
-#: probability per answer), and forgets with a half-life of at most this many seconds.
+#: probability per answer), and needs at least this activation to retrieve a fact half the
+#: time.
 MIN_P_WRONG = 0.05
-MAX_HALF_LIFE_S = 60.0
+MIN_RETRIEVAL_THRESHOLD = 0.0
+#: Steepness of the fall of detection with distance (see the module docstring).
+DETECT_SLOPE = 3.0
+#: Time scales (seconds) of the exponentials whose mixture gives the power-law decay of a
+#: memory trace (log-spaced by a factor of 4).
+TRACE_SCALES_S = tuple(0.5 * 4.0 ** k for k in range(8))
+_LOG_STEP = math.log(4.0)
+#: Per (ticks elapsed, fps), the factor by which each time scale's traces shrink.
+_TICK_DECAY: dict[tuple[int, float], np.ndarray] = {}
 
 
 @dataclass(frozen=True)
@@ -197,12 +239,13 @@ class HumanPopulation:
     ``(seed, i)``, so ``sample(5)`` is the start of ``sample(30)``.
 
     The medians (those of :class:`HumanParams`' defaults: reaction 2 ticks, mistakes 2 %,
-    misses 2 % per tick, attention radius 3 cells, a full look every 5 ticks, memory half-life
-    15 s, "No idea" 30 % when unsure, wrong options 18 %, response time 5 s) and ``spread``
-    (a factor on every parameter's spread) are calibrated so that scores against the truth on
-    the four graded kitchens spread like the paper's (``docs/human_calibration.md``). Slips
-    never fall below :data:`MIN_P_WRONG` and memory half-lives never exceed
-    :data:`MAX_HALF_LIFE_S`, so that nobody is perfect throughout.
+    detection at 50 % 8 cells away, a spotlight of 3 cells, a full look every 5 ticks, memory
+    decay 0.5, retrieval threshold 1.0 with noise 0.4, "No idea" 30 % when unsure, wrong
+    options 18 %, response time 5 s) and ``spread`` (a factor on every parameter's spread) are
+    calibrated so that scores against the truth on the four graded kitchens spread like the
+    paper's (``docs/human_calibration.md``). Slips never fall below :data:`MIN_P_WRONG` and
+    retrieval thresholds never below :data:`MIN_RETRIEVAL_THRESHOLD`, so that nobody is
+    perfect throughout.
     ``astar_share`` is the share of participants who play like the A* robot (the rest play
     greedily); ``skill_weight`` (0..1) how much the latent skill drives each parameter.
     """
@@ -255,10 +298,12 @@ class HumanPopulation:
             reaction_ticks=min(50, round(noise(2.0, 0.6))),
             mistake_p=round(prob(0.02, 0.6), 4),
             view=self.view,
-            p_miss=round(prob(0.02, 0.8), 4),
+            detect_d50=round(max(0.5, noise(8.0, -0.2)), 2),
             attention_radius=round(max(1.0, noise(3.0, -0.25)), 2),
             attend_every=max(1, min(1000, round(noise(5.0, 0.5)))),
-            half_life_s=round(min(MAX_HALF_LIFE_S, noise(15.0, -0.6)), 2),
+            memory_decay=round(min(1.0, max(0.05, noise(0.5, 0.25))), 3),
+            retrieval_threshold=round(max(MIN_RETRIEVAL_THRESHOLD, 1.0 + shift(0.3)), 3),
+            retrieval_noise=round(float(rng.uniform(0.3, 0.5)), 3),
             unsure_below=0.5,
             p_no_idea=round(prob(0.3, 0.8), 4),
             p_wrong=round(MIN_P_WRONG + (1 - MIN_P_WRONG) * prob(0.14, 0.7), 4),
@@ -310,14 +355,19 @@ class SimulatedHuman:
         params: its :class:`HumanParams` (default: a typical participant); keyword arguments
             override single fields, e.g. ``SimulatedHuman(p_wrong=0.0)``.
         seed: seeds its play, perception and answers (independent streams).
+        observation: the observation model it sees the world under (RULES §11: ``"paper"``,
+            the default, ``"strict"``, parts, ``"+los"``).
 
     ``perceive(info)`` folds the tick's observation into its belief (once per tick; ``act``
     calls it); ``belief`` is its current Belief; ``answer_question(query)`` answers from it.
     """
 
     def __init__(
-        self, params: HumanParams | None = None, seed: int | None = None, **overrides: Any
+        self, params: HumanParams | None = None, seed: int | None = None,
+        observation: ObservationLike = "paper", **overrides: Any
     ) -> None:
+        #: The observation model it sees the world under (RULES §11; default the paper's).
+        self.observation = ObservationModel.parse(observation)
         params = HumanParams() if params is None else params
         if not isinstance(params, HumanParams):
             raise OvercookedPOError(f"params={params!r} is invalid: expected a HumanParams")
@@ -351,7 +401,7 @@ class SimulatedHuman:
         self._me = 1
         self._t = -1
         self._tracker: Tracker | None = None
-        self._seen_at: np.ndarray | None = None
+        self._traces: np.ndarray | None = None
         self._held: str | None = None
         self._pause = 0
         self.belief: Belief | None = None
@@ -377,11 +427,28 @@ class SimulatedHuman:
             if t == 0:
                 initial = tracker.reset(observe(layout, layout.initial_state(), None, "full"))
             self.belief = tracker.reset(obs, initial)
-            self._seen_at = np.full(layout.shape, 0 if t == 0 else -(1 << 30), dtype=np.int64)
+            self._traces = np.zeros((len(TRACE_SCALES_S), *layout.shape))
+            self._trace_t = t
+            # the preview: the whole kitchen looked at for one second
+            if t == 0:
+                self._traces += 1.0
         else:
             self.belief = self._tracker.update(obs)
-        self._seen_at[obs.mask] = t
+        self._lay_traces(obs.mask, t)
         return self.belief
+
+    def _lay_traces(self, mask: np.ndarray, t: int) -> None:
+        """Age every trace to tick ``t`` and add one of strength ``1 / fps`` to the attended
+        cells (``mask``)."""
+        dt = t - self._trace_t
+        if dt > 0:
+            decay = _TICK_DECAY.get((dt, self._layout.fps))
+            if decay is None:
+                decay = _TICK_DECAY[dt, self._layout.fps] = np.exp(
+                    -dt / self._layout.fps / np.asarray(TRACE_SCALES_S))[:, None, None]
+            self._traces *= decay
+        self._trace_t = t
+        self._traces += mask * (1.0 / self._layout.fps)
 
     def _start(self, layout: Layout, me: int) -> None:
         self._layout = layout
@@ -395,30 +462,36 @@ class SimulatedHuman:
     def _observation(self, layout: Layout, me: int, info: Mapping[str, Any]) -> Observation:
         obs = info.get("symbolic")
         view = self.view
-        if obs is None or obs.observer != me:
-            return observe(layout, info["state"], me, view)
+        if obs is None or obs.observer != me or obs.model != self.observation:
+            return observe(layout, info["state"], me, view, self.observation)
+        view = self.observation.view(view)
         if obs.view != view:
             p = obs.players[me]
             mask = observer_mask(layout, view, p.position, p.orientation)
             if obs.view.kind != "full":
                 mask = mask & obs.mask
             obs = make_observation(layout, obs.timestep, me, view, obs.players, obs.objects,
-                                   mask)
+                                   mask, obs.model)
         return obs
 
     def _degrade(self, layout: Layout, obs: Observation) -> Observation:
-        """Attention and misses: what of the observation reaches the belief this tick."""
+        """Attention and detection: what of the observation reaches the belief this tick."""
         p = self.params
         mask = obs.mask
         if p.attention_radius < _INF and obs.timestep % p.attend_every:
             mask = mask & self._attended(layout, obs)
         objects = obs.objects
-        if mask is not obs.mask or p.p_miss > 0:
+        detect = p.detect_d50 < _INF
+        if mask is not obs.mask or detect:
             rows = mask.tolist()
             kept = [o for o in objects if rows[o.position[1]][o.position[0]]]
-            if p.p_miss > 0 and kept:
-                missed = self._see_rng.random(len(kept)) < p.p_miss
-                kept = [o for o, m in zip(kept, missed.tolist(), strict=True) if not m]
+            if detect and kept:
+                x, y = obs.players[self._me].position
+                d50 = p.detect_d50
+                draws = self._see_rng.random(len(kept)).tolist()
+                kept = [o for o, u in zip(kept, draws, strict=True)
+                        if u * (1.0 + (math.hypot(o.position[0] - x, o.position[1] - y) / d50)
+                                ** DETECT_SLOPE) < 1.0]
             if mask is obs.mask and len(kept) == len(objects):
                 return obs
             return obs._replace(mask=mask, objects=tuple(kept))
@@ -463,27 +536,39 @@ class SimulatedHuman:
         return self._inner.act(observation, info)
 
     # -- answers ------------------------------------------------------------------------------
-    def _decay(self, since: int) -> float:
-        """Confidence in a fact last seen at tick ``since``."""
-        half = self.params.half_life_s
-        if math.isinf(half):
-            return 1.0
-        age_s = (self._t - since) / self._layout.fps
-        return 0.5 ** (max(0.0, age_s) / half)
+    def activation(self, cell: Pos) -> float:
+        """The memory activation of a cell ``(x, y)`` now: ``ln`` of its traces' summed
+        power-law strengths (``-inf`` for a cell never attended)."""
+        d = self.params.memory_decay
+        scales = np.asarray(TRACE_SCALES_S)
+        # t ** -d = (1 / Gamma(d)) * integral of s ** -d * exp(-t / s) d(ln s), on a log grid
+        weights = _LOG_STEP / math.gamma(d) * scales ** -d
+        total = float(weights @ self._traces[:, cell[1], cell[0]])
+        return math.log(total) if total > 0 else -_INF
 
-    def _cell_confidence(self, cell: Pos) -> float:
-        return self._decay(int(self._seen_at[cell[1], cell[0]]))
+    def recall(self, cell: Pos) -> float:
+        """The probability (0..1) of retrieving a fact about a cell ``(x, y)`` now."""
+        p = self.params
+        if p.retrieval_threshold == -_INF:
+            return 1.0
+        a = self.activation(cell)
+        if a == -_INF:
+            return 0.0
+        z = (p.retrieval_threshold - a) / p.retrieval_noise
+        return 1.0 / (1.0 + math.exp(z)) if z < 700 else 0.0
 
     def confidence(self, query: QueryLike, respondent: int | None = None) -> float:
         """How sure (0..1) the participant is of the facts a question rests on.
 
-        Ingredient location: the nearest believed ingredient's (by when it was last seen; a
-        dispenser, being terrain, is certain). Availability: the best-remembered loose
-        ingredient of the kind, or, when it believes none is left, the latest sighting of one
-        (when it last saw one go); certain with a dispenser of the kind. Agent location and
-        its own activity: 1 (always observed). Pots: when the pot was last in view. The
-        teammate's activity: 1 when the teammate holds something, else the least recent pot.
-        Soups remaining: the mean over the loose objects it believes in and the pots.
+        Every fact is remembered as well as the cell it is about (:meth:`recall`).
+        Ingredient location: the cell of the nearest believed ingredient (a dispenser, being
+        terrain, is certain). Availability: the best-remembered cell of a loose ingredient of
+        the kind, or, when it believes none is left, of the cells where it last believed one
+        (the mean over the kitchen if it never believed one); certain with a dispenser of the
+        kind. Agent location and its own activity: 1 (always observed). Pots: the pot's cell.
+        The teammate's activity: 1 when the teammate holds something, else the least
+        remembered pot. Soups remaining: the mean over the cells of the loose objects it
+        believes in and the pots.
         """
         q = as_query(query)
         b = self._need_belief()
@@ -496,27 +581,31 @@ class SimulatedHuman:
                 return 1.0
             loose = list(b.loose(kind))
             if not loose:
-                gone = [o.last_seen for o in b.objects.values() if o.kind == kind]
-                return self._decay(max(gone, default=0))
+                gone = [self.recall(o.position) for o in b.objects.values() if o.kind == kind]
+                if gone:
+                    return max(gone)
+                h, w = layout.shape
+                return sum(self.recall((x, y)) for y in range(h) for x in range(w)) / (h * w)
             if qid == "ingredient_available":
-                return self._decay(max(o.last_seen for o in loose))
+                return max(self.recall(o.position) for o in loose)
             cell = answer(q, b, me).fact.cell
-            seen = [o.last_seen for o in loose if o.position == cell]
-            return self._decay(max(seen)) if seen else 1.0  # else a dispenser (terrain)
+            if any(o.position == cell for o in loose):
+                return self.recall(cell)
+            return 1.0  # a dispenser (terrain)
         if qid == "agent_location":
             return 1.0
         pots = layout.pot_positions
         if qid in ("pot_fullness", "pot_status"):
-            return self._cell_confidence(answer(q, b, me).fact.pot)
+            return self.recall(answer(q, b, me).fact.pot)
         if qid == "agent_activity":
             subject = me if q.variant == "you" else 1 - me
             if q.variant == "you" or b.agents[subject].held is not None:
                 return 1.0
-            return min(self._cell_confidence(p) for p in pots)
+            return min(self.recall(p) for p in pots)
         pot_set = set(pots)
-        values = [self._decay(o.last_seen) for o in b.existing()
+        values = [self.recall(o.position) for o in b.existing()
                   if o.holder is None and o.position not in pot_set]
-        values += [self._cell_confidence(p) for p in pots]
+        values += [self.recall(p) for p in pots]
         return sum(values) / len(values) if values else 1.0
 
     def answer_question(

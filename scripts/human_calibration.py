@@ -190,12 +190,18 @@ def write_doc(s: dict, text: str, others: list[str], path: Path, command: str,
 
 `agents.human.SimulatedHuman` stands in for a study participant: it plays (greedy or A*, with
 a reaction delay and random slips), keeps its own LP belief from its D4 view with human limits
-(attention: only cells within a few cells, plus the pots while carrying something for one, are
-taken in on most ticks; perception: objects in view are missed now and then; memory: the
-confidence in a fact halves every `half_life_s` seconds it goes unseen), and answers the SA
-questions from that belief (unsure -> "No idea" with some probability; fading memory -> random
-guesses; slips -> a neighbouring wrong option; availability "Likely" rather than "Definite" at
-low confidence). `agents.human.HumanPopulation(seed)` samples the parameters per participant
+(attention: a spotlight of a few cells around itself, plus the pots while carrying something
+for one, is taken in on most ticks, the whole view every few ticks; perception: an object is
+detected with a probability that falls with its distance, `1 / (1 + (r / detect_d50) ** 3)`;
+memory: activation-based, every tick a cell is attended lays down a trace that decays as a
+power law of its age, and a fact is retrieved with a logistic probability of the cell's
+activation above a threshold), and answers the SA questions from that belief (unsure -> "No
+idea" with some probability; failed retrieval -> random guesses; slips -> a neighbouring wrong
+option; availability "Likely" rather than "Definite" at low confidence). This process is not
+the one of the fitted `pred` memory models (`overcooked_po.belief.memory`: exponential
+forgetting, a capacity of objects, a constant miss rate), so fitting them to these
+participants does not score them on their own assumptions.
+`agents.human.HumanPopulation(seed)` samples the parameters per participant
 around the medians of `HumanParams()`, driven partly by a latent skill, so a population is
 heterogeneous; `spread` (default 1.2) scales how heterogeneous.
 

@@ -50,11 +50,13 @@ def play(human, ticks, layout=LAYOUT, each_tick=None):
     ("reaction_ticks", 1.5, "[0, 50]"),
     ("reaction_ticks", True, "[0, 50]"),
     ("mistake_p", 1.5, "[0, 1]"),
-    ("p_miss", -0.1, "[0, 1]"),
+    ("detect_d50", 0, "(0, inf]"),
+    ("detect_d50", -3.0, "(0, inf]"),
     ("attention_radius", 0.5, "[1, inf]"),
     ("attend_every", 0, "[1, 1000]"),
-    ("half_life_s", 0, "(0, inf]"),
-    ("half_life_s", -3.0, "(0, inf]"),
+    ("memory_decay", 0.01, "[0.05, 1]"),
+    ("retrieval_threshold", math.nan, "[-inf, 20]"),
+    ("retrieval_noise", 0, "(0, 5]"),
     ("unsure_below", math.nan, "[0, 1]"),
     ("p_no_idea", 2, "[0, 1]"),
     ("p_wrong", "0.1", "[0, 1]"),
@@ -87,7 +89,8 @@ def test_invalid_view_and_unknown_parameters():
 
 def test_params_json_round_trip_keeps_infinities():
     ideal = HumanParams.ideal()
-    assert ideal.to_json()["half_life_s"] == "inf"
+    assert ideal.to_json()["detect_d50"] == "inf"
+    assert ideal.to_json()["retrieval_threshold"] == "-inf"
     assert HumanParams.from_json(ideal.to_json()) == ideal
     typical = HumanParams()
     assert HumanParams.from_json(typical.to_json()) == typical
@@ -101,8 +104,9 @@ def test_population_is_deterministic_and_heterogeneous():
     assert people == HumanPopulation(3).sample(30)
     assert people[:5] == HumanPopulation(3).sample(5)
     assert people != HumanPopulation(4).sample(30)
-    for name in ("reaction_ticks", "mistake_p", "p_miss", "attention_radius", "attend_every",
-                 "half_life_s", "p_no_idea", "p_wrong", "definite_above", "rt_median_s"):
+    for name in ("reaction_ticks", "mistake_p", "detect_d50", "attention_radius",
+                 "attend_every", "memory_decay", "retrieval_threshold", "retrieval_noise",
+                 "p_no_idea", "p_wrong", "definite_above", "rt_median_s"):
         values = [getattr(p, name) for p in people]
         assert len(set(values)) >= 5, name
     assert {p.policy for p in people} == {"greedy", "astar"}
@@ -116,7 +120,7 @@ def test_population_skill_links_parameters():
     people = HumanPopulation(0).sample(300)
     wrong = np.array([p.p_wrong for p in people])
     no_idea = np.array([p.p_no_idea for p in people])
-    forget = np.array([1 / p.half_life_s for p in people])
+    forget = np.array([p.retrieval_threshold for p in people])
     assert np.corrcoef(wrong, no_idea)[0, 1] > 0.3
     assert np.corrcoef(wrong, forget)[0, 1] > 0.3
 
@@ -156,11 +160,11 @@ def blind(layout, state, t):
             "agent_index": 1, "state": state, "layout": layout}
 
 
-@pytest.mark.parametrize("half_life_s, expect_no_idea", [(math.inf, False), (10.0, True)])
-def test_no_idea_when_memory_has_faded(half_life_s, expect_no_idea):
+@pytest.mark.parametrize("threshold, expect_no_idea", [(-math.inf, False), (1.0, True)])
+def test_no_idea_when_memory_has_faded(threshold, expect_no_idea):
     layout = LAYOUT
     state = layout.initial_state()
-    params = replace(HumanParams.ideal(), half_life_s=half_life_s, p_no_idea=1.0)
+    params = replace(HumanParams.ideal(), retrieval_threshold=threshold, p_no_idea=1.0)
     human = SimulatedHuman(params, seed=0)
     human.perceive(info(layout, state))
     human.perceive(blind(layout, state, 300))  # 30 s later, having seen nothing since
@@ -170,7 +174,7 @@ def test_no_idea_when_memory_has_faded(half_life_s, expect_no_idea):
         if q.question_id == "agent_location" or q.variant == "you":
             assert c == 1.0 and option != NO_IDEA  # always observed / its own activity
         elif expect_no_idea:
-            assert c == pytest.approx(0.5 ** 3) and option == NO_IDEA, q
+            assert c < 0.01 and option == NO_IDEA, q
         else:
             assert c == 1.0 and option == answer(q, human.belief, 1).option
 
@@ -178,8 +182,8 @@ def test_no_idea_when_memory_has_faded(half_life_s, expect_no_idea):
 def test_no_idea_rises_as_memory_decays():
     layout = LAYOUT
     counts = []
-    for half_life in (math.inf, 60.0, 15.0, 3.0):
-        params = replace(HumanParams.ideal(), half_life_s=half_life, p_no_idea=1.0)
+    for threshold in (-math.inf, 0.0, 1.0, 2.5):
+        params = replace(HumanParams.ideal(), retrieval_threshold=threshold, p_no_idea=1.0)
         human = SimulatedHuman(params, seed=0)
         answers = []
 
@@ -197,12 +201,20 @@ def test_no_idea_rises_as_memory_decays():
 def test_availability_is_likely_when_unsure():
     layout = LAYOUT
     state = layout.initial_state()
-    params = replace(HumanParams.ideal(), half_life_s=20.0, definite_above=0.8)
     onion = ("ingredient_available", "onion")
+    probe = SimulatedHuman(replace(HumanParams.ideal(), retrieval_threshold=0.0), seed=0)
+    probe.perceive(info(layout, state))
+    probe.perceive(blind(layout, state, 100))  # 10 s unseen
+    cell = max((o.position for o in probe.belief.loose("onion")), key=probe.recall)
+    # a threshold that leaves this memory at a retrieval probability of 0.7
+    threshold = probe.activation(cell) - 0.4 * math.log(0.7 / 0.3)
+    params = replace(HumanParams.ideal(), retrieval_threshold=threshold, retrieval_noise=0.4,
+                     definite_above=0.8)
     human = SimulatedHuman(params, seed=0)
     human.perceive(info(layout, state))
     assert human.answer_question(onion)[0] == "Definite YES"
-    human.perceive(blind(layout, state, 100))  # 10 s unseen: confidence 0.71
+    human.perceive(blind(layout, state, 100))
+    assert human.confidence(onion) == pytest.approx(0.7)
     answers = {human.answer_question(onion)[0] for _ in range(40)}
     assert answers <= {"Likely YES", "Likely NO"} and "Likely YES" in answers
 
@@ -242,12 +254,80 @@ def test_missed_objects_and_inattention_leave_the_belief_behind():
     assert believes_far(replace(ideal, attention_radius=1.0, attend_every=1000))
     assert not believes_far(replace(ideal, attention_radius=1.0, attend_every=1))
 
-    blind_eye = SimulatedHuman(replace(ideal, p_miss=1.0), seed=0)
+    blind_eye = SimulatedHuman(replace(ideal, detect_d50=1e-6), seed=0)
     blind_eye.perceive(info(layout, state))
     blind_eye.perceive(info(layout, gone))
     mask = observe(layout, gone, 1, "D4").mask
     assert not [o for o in blind_eye.belief.existing()
                 if o.holder is None and mask[o.position[1], o.position[0]]]
+
+
+def test_detection_falls_with_distance():
+    """An object at distance r is detected with probability 1 / (1 + (r / d50) ** 3) per
+    tick: with d50 = 2 cells, near objects are kept far more often than far ones."""
+    layout = LAYOUT
+    state = layout.initial_state()
+    me = state.players[1].position
+    seen = observe(layout, state, 1, "D4").objects
+    distance = {o.position: math.dist(o.position, me) for o in seen}
+    near = [c for c, r in distance.items() if r < 1.5]
+    far = [c for c, r in distance.items() if r >= 3]
+    assert near and far
+    kept = {c: 0 for c in distance}
+    trials = 200
+    params = replace(HumanParams.ideal(), detect_d50=2.0)
+    for seed in range(trials):
+        human = SimulatedHuman(params, seed=seed)
+        human.perceive(info(layout, state))
+        for o in human.belief.existing():
+            if o.position in kept:
+                kept[o.position] += 1
+    for cell in near + far:
+        expected = 1 / (1 + (distance[cell] / 2.0) ** 3)
+        assert abs(kept[cell] / trials - expected) < 0.12, (cell, distance[cell])
+    assert min(kept[c] for c in near) > max(kept[c] for c in far)
+
+
+def forgetting_curve(ages_s, params, looked_s=10):
+    """Recall of a cell looked at for ``looked_s`` seconds, then unseen for each age (s)."""
+    layout = LAYOUT
+    state = layout.initial_state()
+    human = SimulatedHuman(params, seed=0)
+    cell = state.players[1].position
+    fps = layout.fps
+    for t in range(looked_s * fps):
+        human.perceive(info(layout, _at(state, t)))
+    start = looked_s * fps - 1
+    out = []
+    for age in ages_s:
+        human.perceive(blind(layout, state, start + round(age * fps)))
+        out.append((human.activation(cell), human.recall(cell)))
+    return out
+
+
+def _at(state, t):
+    """A copy of ``state`` at tick ``t``."""
+    s = state.copy()
+    s.timestep = t
+    return s
+
+
+def test_forgetting_is_a_power_law_not_exponential():
+    """The documented generating process: trace strengths decay as age ** -d, so activation
+    falls by d * ln 2 each time the age doubles, and recall (logistic in activation) is not an
+    exponential of the age: its per-second rate of decline changes with age, where an
+    exponential's stays constant (the recall ratio over a fixed span would not change)."""
+    params = replace(HumanParams.ideal(), retrieval_threshold=1.0, retrieval_noise=0.4,
+                     memory_decay=0.5)
+    acts = [a for a, _ in forgetting_curve([20, 40, 80], params)]
+    # well after the look, a doubling of the age lowers activation by about d * ln 2
+    assert acts[0] - acts[1] == pytest.approx(0.5 * math.log(2), rel=0.25)
+    assert acts[1] - acts[2] == pytest.approx(0.5 * math.log(2), rel=0.25)
+    recall = [r for _, r in forgetting_curve([10, 20, 40, 50], params)]
+    rate_early = math.log(recall[0] / recall[1]) / 10
+    rate_late = math.log(recall[2] / recall[3]) / 10
+    assert rate_early > 1.5 * rate_late > 0  # an exponential would have equal rates
+    assert recall == sorted(recall, reverse=True)
 
 
 def test_answer_before_perceiving_is_an_error():
