@@ -115,3 +115,14 @@ def _build(factory: Callable[..., Any], kwargs: dict[str, Any], what: str) -> Po
             "act(observation, info)"
         )
     return policy
+
+
+def _bc_human(layout: Any = None, path: Any = None, deterministic: bool = False,
+              seed: int | None = None) -> Policy:
+    """``agents.bc.BCPolicy``: the partner cloned from Overcooked-AI's 2019 human players."""
+    from .bc import BCPolicy
+
+    return BCPolicy(layout, path, deterministic, seed)
+
+
+register("bc-human", _bc_human)

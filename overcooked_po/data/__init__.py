@@ -1,5 +1,7 @@
 """Recorded episodes and studies: the episode file format, its writer, reader and replay, the
-Recorder env wrapper, study loading and the validator (see :mod:`.episode` for the format)."""
+Recorder env wrapper, study loading, the validator (see :mod:`.episode` for the format) and the
+importer of Overcooked-AI's 2019 human trials (:mod:`.overcooked_ai_trials`, loaded on first
+use)."""
 
 from .episode import (
     END_REASONS,
@@ -33,6 +35,10 @@ def __getattr__(name: str):
         from . import simulate
 
         return getattr(simulate, name)
+    if name in ("import_trials", "load_trials", "check_trials"):
+        from . import overcooked_ai_trials
+
+        return getattr(overcooked_ai_trials, name)
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
@@ -48,12 +54,15 @@ __all__ = [
     "SUPPORTED_VERSIONS",
     "Study",
     "VERSION",
+    "check_trials",
     "default_study",
     "episode_files",
+    "import_trials",
     "layout_from_json",
     "layout_to_json",
     "load_schema",
     "load_study",
+    "load_trials",
     "read_episode",
     "simulate_study",
     "state_from_json",

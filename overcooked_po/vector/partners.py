@@ -99,8 +99,9 @@ class PolicyPartner:
 
     Each gets the info keys the scalar envs give policies: ``layout``, ``state`` (the game's
     ``GameState``), ``agent_index`` and ``symbolic`` (its ``visibility.Observation`` through
-    the engine's view of its seat), and its grid observation. This loop is the slow part of a
-    batch: use it for evaluation and small batches, random or stay partners for throughput.
+    the engine's view of its seat, under its observation model), and its grid observation. This
+    loop is the slow part of a batch: use it for evaluation and small batches, random or stay
+    partners for throughput.
     """
 
     observes = True
@@ -144,7 +145,7 @@ class PolicyPartner:
                 "layout": layout,
                 "state": state,
                 "agent_index": seat,
-                "symbolic": observe(layout, state, seat, view),
+                "symbolic": observe(layout, state, seat, view, engine.observation),
             }
             out[g] = policy.act(None if observations is None else observations[g], info)
         return out
@@ -228,10 +229,8 @@ class GreedyPartner:
         self, observations: np.ndarray | None, engine: VectorEngine, seat: int
     ) -> np.ndarray:
         """The greedy action of the agent in ``seat`` in every game."""
-        to_target, step, face = self._kitchen(engine)
         n = engine.n_games
         grid, held = engine.grid, engine.held
-        pos, ori = engine.pos[:, seat], engine.ori[:, seat]
         hk = held[:, seat, KIND]
         kinds = grid[..., KIND]
         terrain = engine._terrain
@@ -275,6 +274,16 @@ class GreedyPartner:
                 target_mask[pick] = cells[pick]
                 use[pick] = interact
                 decided |= pick
+        return self._follow(engine, seat, target_mask, use, decided)
+
+    def _follow(self, engine: VectorEngine, seat: int, target_mask: np.ndarray, use: np.ndarray,
+                decided: np.ndarray) -> np.ndarray:
+        """Per game: where ``decided``, a move along a shortest path to the nearest cell of
+        ``target_mask`` (n_games, cells) that can be used, turning to face it on arrival and
+        then INTERACT where ``use``; STAY elsewhere and where no target can be reached."""
+        to_target, step, face = self._kitchen(engine)
+        n = engine.n_games
+        pos, ori = engine.pos[:, seat], engine.ori[:, seat]
         # paths around the teammate (two players), else through it
         other = engine.pos[:, 1 - seat] if engine.n_players == 2 else np.full(n, engine.n_cells)
         big = np.iinfo(np.int64).max
@@ -309,14 +318,24 @@ class GreedyPartner:
 
 def make_partner(spec: Any, seed: int | None = None, **kwargs: Any) -> BatchPartner:
     """A batch partner from ``"random"``, ``"stay"``, ``"batched-greedy"``
-    (:class:`GreedyPartner`), a batch partner object (returned as it is), or any other policy
-    name or class (a :class:`PolicyPartner`)."""
+    (:class:`GreedyPartner`), ``"fetcher"``, ``"server"``, ``"helper"`` (the greedy cook in one
+    role, :mod:`overcooked_po.vector.roles`), ``"bc-human"`` (``agents.bc.BCBatchPartner``),
+    a batch partner object (returned as it is), or
+    any other policy name or class (a :class:`PolicyPartner`)."""
     if spec is None or spec == "random":
         return RandomPartner(seed)
     if spec == "stay":
         return StayPartner()
     if spec == "batched-greedy":
         return GreedyPartner(seed)
+    if spec == "bc-human":
+        from agents.bc import BCBatchPartner
+
+        return BCBatchPartner(seed, **kwargs)
+    from .roles import ROLES, RolePartner
+
+    if isinstance(spec, str) and spec in ROLES:
+        return RolePartner(spec, seed)
     if not isinstance(spec, (str, type)):
         missing = [m for m in ("reset", "reset_games", "act_batch") if not hasattr(spec, m)]
         if missing:
