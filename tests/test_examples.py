@@ -30,7 +30,8 @@ RUNS = {
         "5 ticks",
         [],
     ),
-    "rllib_ppo.py": (["--iterations", "1"], [], "iteration 1:", ["ray"]),
+    "rllib_ppo.py": (["--iterations", "1", "--batch", "200", "--out", "run"], [],
+                     "checkpoint: ", ["ray"]),
     "custom_model.py": (
         ["--robot-views", "O9", "--workers", "1", "--out", "out"],
         [],
@@ -171,6 +172,10 @@ BAD_INPUT = [
     ("manual_control unknown partner",
      ["examples/manual_control.py", "--headless-steps", "2", "--partner", "nobody"],
      "'nobody'"),
+    ("rllib_ppo restore without checkpoint", ["examples/rllib_ppo.py", "--restore", "nowhere"],
+     "--restore 'nowhere': no checkpoint/ folder"),
+    ("rllib_ppo unknown layout", ["examples/rllib_ppo.py", "--layout", "no_kitchen"],
+     "'no_kitchen'"),
 ]
 
 

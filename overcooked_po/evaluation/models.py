@@ -21,16 +21,23 @@ worker process, so it must be importable there: ``evaluate.py --models lp,mypack
 (or ``path/to/file.py:MyModel``).
 
 Built in: ``paper-lp`` (the paper's B^LP: the paper-faithful tracker and the LP rules), ``lp``
-(the improved tracker and the LP rules), ``llm`` (B^LP+LLM: the improved tracker's ``pred``
-put to a language model, see :mod:`overcooked_po.sa.llm`) and the study software
-(:data:`TMM_HAI_MODELS`: its three-model chain and grader rules, RULES §10).
+(the improved tracker and the LP rules), ``bayes`` (the probabilistic tracker, answering
+"Definite" / "Likely" / "No idea" by its probabilities, :class:`BayesModel`), ``llm``
+(B^LP+LLM: the improved tracker's ``pred`` put to a language model, see
+:mod:`overcooked_po.sa.llm`) and the study software
+(:data:`TMM_HAI_MODELS`: its three-model chain and grader rules, RULES §10), and
+``lp-memory``: ``lp``'s ``pred`` seen through a human memory (forgetting, limited attention,
+missed sightings; :mod:`overcooked_po.belief.memory`), ``lp-memory(half_life_s=8;capacity=3;
+p_miss=0.1)`` with other parameters (``evaluate.py --fit lp-memory`` fits them).
 
 Scoring a model's option against a participant's (:func:`option_score`): neither side carries
 the fine-grained fact behind it, so each option stands for the fact it names. Locations score
 0.5 for the same side and 0.5 for the same row ("Center or In-Between" and "Center-ish" are
 center-center; for ``ingredient_location`` the side is the whole point), every other question
 scores 1 for the same option after binning ("Likely" and "Definite" merged), and "No idea" or
-no answer scores 0. Every model is scored this way, so models compare on equal terms.
+no answer scores 0. Every model is scored this way, so models compare on equal terms. The
+study software's models are also scored as the authors' grader scored them
+(:func:`overcooked_po.sa.tmm_hai.grader_score`, the sweep's ``grader_score`` column).
 """
 
 from __future__ import annotations
@@ -45,9 +52,11 @@ from pathlib import Path
 from typing import Any, Protocol, runtime_checkable
 
 from ..belief import DEFECT_NAMES, Belief, TmmHaiDefects, TmmHaiSpec, Tracker, tracker_names
+from ..belief.memory import parse_memory_model
 from ..core.errors import QuestionError, RegistryError
 from ..core.layout import Layout
-from ..sa import NO_IDEA, Query, answer
+from ..sa import NO_IDEA, Answer, Query, answer
+from ..sa.answers import answer_with_confidence
 from ..sa.llm import SERIALIZERS
 from ..sa.llm_backends import (
     DEFAULT_RETRIES,
@@ -62,6 +71,7 @@ from ..sa.llm_backends import (
 
 __all__ = [
     "BUILTIN_MODELS",
+    "BayesModel",
     "BeliefModel",
     "LLMModel",
     "LLMSettings",
@@ -78,7 +88,7 @@ __all__ = [
 #: as it ran, and ``tmm-hai-fix-<defect>``: as it ran with that one defect fixed.
 TMM_HAI_MODELS = ("tmm-hai", "tmm-hai-shared") + tuple(f"tmm-hai-fix-{n}" for n in DEFECT_NAMES)
 #: The built-in model names.
-BUILTIN_MODELS = ("paper-lp", "lp", "llm", *TMM_HAI_MODELS)
+BUILTIN_MODELS = ("paper-lp", "lp", "llm", "bayes", "lp-memory", *TMM_HAI_MODELS)
 
 
 @runtime_checkable
@@ -106,6 +116,22 @@ class LPModel:
         return f"LPModel({self.name!r}, tracker={self.tracker!r})"
 
 
+class BayesModel:
+    """The probabilistic tracker's ``pred`` belief answering with its stated confidence
+    (:func:`overcooked_po.sa.answers.answer_with_confidence`: "Definite" / "Likely" / "No
+    idea" by its probabilities, locations by the most likely region)."""
+
+    name = "bayes"
+    tracker = "bayes"
+
+    def answer(self, query: Query, belief: Belief, respondent: int) -> str:
+        """The option stated with confidence."""
+        return answer_with_confidence(query, belief, respondent)[0]
+
+    def __repr__(self) -> str:
+        return "BayesModel()"
+
+
 class TmmHaiModel:
     """The study software's ``pred`` belief (:class:`~overcooked_po.belief.TmmHaiChain`)
     answered by the authors' grader rules, with the given defects."""
@@ -115,9 +141,14 @@ class TmmHaiModel:
         self.defects = defects
         self.tracker = TmmHaiSpec(defects)
 
+    def full_answer(self, query: Query, belief: Belief, respondent: int) -> Answer:
+        """The grader rules' answer, with the fact behind it (the grader scores a location
+        by its fine region, :func:`overcooked_po.sa.tmm_hai.grader_score`)."""
+        return answer(query, belief, respondent, rules="tmm-hai", defects=self.defects)
+
     def answer(self, query: Query, belief: Belief, respondent: int) -> str:
         """The grader rules' option."""
-        return answer(query, belief, respondent, rules="tmm-hai", defects=self.defects).option
+        return self.full_answer(query, belief, respondent).option
 
     def __repr__(self) -> str:
         return f"TmmHaiModel({self.name!r}, {self.defects!r})"
@@ -269,18 +300,23 @@ def _unknown(spec: str) -> str:
 
 
 def load_model(spec: str, llm: LLMSettings | None = None) -> Any:
-    """A model from its spec: a built-in name (``paper-lp``, ``lp``, ``llm``) or a class as
-    ``module:Class`` / ``path/to/file.py:Class``, built with no arguments.
+    """A model from its spec: a built-in name (``paper-lp``, ``lp``, ``bayes``, ``llm``) or a
+    class as ``module:Class`` / ``path/to/file.py:Class``, built with no arguments.
 
     Raises :class:`RegistryError` for an unknown name, a class that does not import, or an
     object without ``name``, ``tracker`` and ``answer``.
     """
     if spec in ("paper-lp", "lp"):
         return LPModel(spec, spec)
+    if spec == "bayes":
+        return BayesModel()
     if spec == "llm":
         return LLMModel(llm or LLMSettings())
     if spec in TMM_HAI_MODELS:
         return tmm_hai_model(spec)
+    memory = parse_memory_model(spec)
+    if memory is not None:
+        return memory
     if ":" not in spec:
         raise RegistryError(_unknown(spec))
     cls = _import_spec(spec)

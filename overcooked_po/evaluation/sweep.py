@@ -22,6 +22,13 @@ Per SA answer the rows are (``comparison``: ``option`` vs ``reference_option``):
   against the participant's (:func:`overcooked_po.evaluation.models.option_score`).
 
 An unanswered question (answer null) scores 0 wherever the participant's option is compared.
+``confidence`` is, on the rows of a tracker whose beliefs state probabilities (``bayes``), the
+belief's probability that its ``option`` is right
+(:func:`overcooked_po.sa.answers.option_probabilities`), else empty. ``grader_score`` is, on the
+``model_vs_participant`` rows of the study software's models (``tmm-hai*``), the score the
+authors' grader gave that answer against the participant's
+(:func:`overcooked_po.sa.tmm_hai.grader_score`: its fine region, its quirks), else empty;
+``score`` stays ``option_score`` there, as for every model.
 
 Each finished task is written at once to ``<out>/parts/<file>.json`` (atomically), so an
 interrupted sweep keeps its finished work and ``resume=True`` re-runs only the missing ones
@@ -49,20 +56,32 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any, NamedTuple
 
-from ..belief import TmmHaiSpec, make_tracker
-from ..core.errors import OvercookedPOError, QuestionError
+from ..belief import BeliefChain, TmmHaiSpec, make_tracker
+from ..core.errors import ObservationError, OvercookedPOError, QuestionError
 from ..data import DataError, Episode, Problem, Study, read_episode
-from ..sa import Query, answer, score, score_response
+from ..sa import Query, answer, score, score_response, tmm_hai
+from ..sa.answers import option_probabilities
 from ..visibility import (
+    PAPER,
     PAPER_ROBOT_VIEWS,
     USER_VIEW,
     Observation,
+    ObservationLike,
+    ObservationModel,
     SeenObject,
     View,
     mask_table,
     observe,
 )
-from .models import LLMSettings, LPModel, check_option, load_model, option_score, tracker_key
+from .models import (
+    LLMSettings,
+    LPModel,
+    TmmHaiModel,
+    check_option,
+    load_model,
+    option_score,
+    tracker_key,
+)
 from .output import WriteError, atomic_file, lock_output, remove_temp_files, write_atomic
 
 __all__ = [
@@ -82,7 +101,7 @@ __all__ = [
 COLUMNS = (
     "participant", "layout", "tick", "sa_index", "question_id", "variant",
     "participant_option", "robot_view", "tracker", "model", "comparison", "score", "option",
-    "reference_option",
+    "reference_option", "confidence", "grader_score",
 )
 #: The comparisons, in the order rows are sorted.
 COMPARISONS = (
@@ -91,14 +110,17 @@ COMPARISONS = (
 )
 #: The tracker that builds the true belief.
 TRUE_TRACKER = "lp"
-PART_VERSION = 1
+PART_VERSION = 3
+#: Where the participant-rounds run: ``local`` (processes of this machine) or ``ray``.
+BACKENDS = ("local", "ray")
 _FULL = View.parse("full")
 
 
 @dataclass(frozen=True)
 class SweepConfig:
     """What a sweep computes: model specs, robot views, the user's view, the robot's and the
-    user's agent indices, and the ``llm`` model's settings."""
+    user's agent indices, the ``llm`` model's settings, and the observation model of the
+    robot and the rendered user (RULES §11, a canonical name such as ``"strict"``)."""
 
     models: tuple[str, ...] = ("paper-lp", "lp")
     robot_views: tuple[str, ...] = PAPER_ROBOT_VIEWS
@@ -106,6 +128,7 @@ class SweepConfig:
     robot: int = 0
     user: int = 1
     llm: LLMSettings | None = None
+    observation: str = "paper"
 
     def key(self) -> str:
         """A fingerprint of everything the rows depend on (not the cache file or mode)."""
@@ -114,7 +137,9 @@ class SweepConfig:
             "serializer": self.llm.serializer}
         blob = json.dumps({"version": PART_VERSION, "models": self.models,
                            "robot_views": self.robot_views, "user_view": self.user_view,
-                           "robot": self.robot, "user": self.user, "llm": llm},
+                           "robot": self.robot, "user": self.user, "llm": llm,
+                           **({} if self.observation == "paper"
+                              else {"observation": self.observation})},
                           sort_keys=True)
         return hashlib.sha256(blob.encode()).hexdigest()[:16]
 
@@ -212,12 +237,16 @@ class EpisodeBeliefs:
     ``trackers`` maps tracker labels to a tracker name or a factory ``f(layout)``; ``lanes``
     lists ``(robot view, label)`` in view-major order. Call :meth:`update` with the state after
     each tick (the first call resets); then ``true`` and each lane's ``robot`` and ``pred``
-    (read-only; updated in place) hold the beliefs after that state.
+    (read-only; updated in place) hold the beliefs after that state. Under an ``observation``
+    model other than ``"paper"`` each lane runs its own :class:`BeliefChain` (the rendered
+    user then depends on the robot's believed agents too, so pred trackers are not shared).
     """
 
     def __init__(self, layout, robot_views: Sequence[str], user_view: str,
-                 trackers: dict[str, Any], robot: int = 0, user: int = 1) -> None:
+                 trackers: dict[str, Any], robot: int = 0, user: int = 1,
+                 observation: ObservationLike = "paper") -> None:
         self.layout = layout
+        self.observation = ObservationModel.parse(observation)
         self.robot_i, self.user_i = robot, user
         self._makers = {}
         for key, tracker in trackers.items():
@@ -240,6 +269,17 @@ class EpisodeBeliefs:
             if lane.key in chains:
                 lane.robot_t = chains[lane.key].chain(layout, lane.view, self.user_view, robot,
                                                       user)
+        if self.observation is not PAPER:
+            for key in self._chained:
+                raise ObservationError(
+                    f"model {key!r} keeps its own chain and supports only observation='paper', "
+                    f"got observation={str(self.observation)!r}"
+                )
+            for lane in self.lanes:
+                lane.robot_t = BeliefChain(layout, lane.view, self.user_view,
+                                           lambda _, m=self._makers[lane.key]: m(), robot, user,
+                                           observation=self.observation)
+            self._chained = {lane.key for lane in self.lanes}
         self._true_t = make_tracker(TRUE_TRACKER, layout)
         self._groups: dict[str, list[_PredGroup]] = {}
         self.true = None
@@ -263,7 +303,8 @@ class EpisodeBeliefs:
         seen = None
         for lane in self.lanes:
             if lane.key in self._chained:
-                chain = lane.robot_t.reset(full) if first else lane.robot_t.update(full)
+                seen_by = state if self.observation is not PAPER else full
+                chain = lane.robot_t.reset(seen_by) if first else lane.robot_t.update(seen_by)
                 lane.robot, lane.pred = chain.robot, chain.pred
                 continue
             vis = lane.cells(robot_p.position, robot_p.orientation)
@@ -360,6 +401,17 @@ def _sa_queries(episode: Episode) -> tuple[dict[int, list], list[Problem]]:
     return by_t, problems
 
 
+_SCORE = COLUMNS.index("score")
+_GRADER = COLUMNS.index("grader_score")
+
+
+def _confidence(q: Query, belief: Any, respondent: int, option: str) -> float | str:
+    """The belief's stated probability that ``option`` is right, or "" for a belief that
+    states none."""
+    probs = option_probabilities(q, belief, respondent)
+    return "" if probs is None else float(probs.get(option, 0.0))
+
+
 def score_episode(
     episode: Episode, config: SweepConfig, models: Sequence[Any]
 ) -> tuple[list[list[Any]], dict[str, dict[str, float]], list[Problem]]:
@@ -383,7 +435,7 @@ def score_episode(
     for m in models:
         keys.setdefault(tracker_key(m), m.tracker)
     beliefs = EpisodeBeliefs(layout, config.robot_views, config.user_view, keys, robot_i,
-                             user_i)
+                             user_i, config.observation)
     lane_models = {key: [m for m in models if tracker_key(m) == key] for key in keys}
     participant, layout_name = episode.participant, episode.layout_name
     rows: list[list[Any]] = []
@@ -396,27 +448,35 @@ def score_episode(
             head = [participant, layout_name, t, i, q.question_id, q.variant or "", p or ""]
             ta = answer(q, true, r)
             rows.append(head + ["", "", "", "participant_vs_true",
-                                score_response(ta, p) if p else 0.0, p or "", ta.option])
+                                score_response(ta, p) if p else 0.0, p or "", ta.option, "", ""])
             for lane in beliefs.lanes:
                 ra = answer(q, lane.robot, r)
                 pa = answer(q, lane.pred, r)
+                rc = _confidence(q, lane.robot, r, ra.option)
+                pc = _confidence(q, lane.pred, r, pa.option)
                 lane_head = head + [lane.view_spec, lane.key]
                 rows.append(lane_head + ["", "robot_vs_true", score(ra, ta), ra.option,
-                                         ta.option])
+                                         ta.option, rc, ""])
                 rows.append(lane_head + ["", "pred_vs_true", score(pa, ta), pa.option,
-                                         ta.option])
+                                         ta.option, pc, ""])
                 rows.append(lane_head + ["", "pred_vs_participant",
-                                         score_response(pa, p) if p else 0.0, pa.option, p or ""])
+                                         score_response(pa, p) if p else 0.0, pa.option, p or "",
+                                         pc, ""])
                 for m in lane_models[lane.key]:
-                    row = lane_head + [m.name, "model_vs_participant", 0.0, "", p or ""]
+                    row = lane_head + [m.name, "model_vs_participant", 0.0, "", p or "", "",
+                                       ""]
                     if isinstance(m, LPModel):
-                        row[-3:-1] = [option_score(q, pa.option, p), pa.option]
+                        row[_SCORE:_SCORE + 2] = [option_score(q, pa.option, p), pa.option]
+                    elif isinstance(m, TmmHaiModel):
+                        ma = m.full_answer(q, lane.pred, r)
+                        row[_SCORE:_SCORE + 2] = [option_score(q, ma.option, p), ma.option]
+                        row[_GRADER] = tmm_hai.grader_score(ma, p, q)
                     elif hasattr(m, "answer_many"):
                         pending.setdefault(id(m), []).append(
                             (row, q, lane.pred.copy(), r))
                     else:
                         o = check_option(q, m.answer(q, lane.pred, r))
-                        row[-3:-1] = [option_score(q, o, p), o or ""]
+                        row[_SCORE:_SCORE + 2] = [option_score(q, o, p), o or ""]
                     rows.append(row)
         if t >= last:
             break
@@ -427,7 +487,7 @@ def score_episode(
             options = m.answer_many([(q, b, r) for _, q, b, r in items])
             for (row, q, _, _), o in zip(items, options, strict=True):
                 o = check_option(q, o)
-                row[-3:-1] = [option_score(q, o, row[6] or None), o or ""]
+                row[_SCORE:_SCORE + 2] = [option_score(q, o, row[6] or None), o or ""]
         if hasattr(m, "take_records"):
             from ..sa.llm import usage as llm_usage
 
@@ -459,7 +519,9 @@ def _init_worker(config: SweepConfig, parent: int | None = None) -> None:
     _WORKER["models"] = [load_model(s, config.llm) for s in config.models]
 
 
-def _run_task(task: _Task) -> TaskResult:
+def _score_task(task: _Task) -> tuple[TaskResult, str | None]:
+    """Score one episode file with this process's models: the result and the text of its
+    part (None for a failed task), not yet written."""
     from ..sa.llm_backends import LLMError
 
     config, models = _WORKER["config"], _WORKER["models"]
@@ -468,23 +530,31 @@ def _run_task(task: _Task) -> TaskResult:
         episode = read_episode(task.file)
         mismatches = episode.verify()
         if mismatches:
-            return TaskResult(task.file, False, mismatches)
+            return TaskResult(task.file, False, mismatches), None
         rows, usage, problems = score_episode(episode, config, models)
     except LLMError:
         raise
     except DataError as e:
-        return TaskResult(task.file, False, [e.problem])
+        return TaskResult(task.file, False, [e.problem]), None
     except Exception as e:  # a bad file or a failing custom model must not stop the others
         return TaskResult(task.file, False, [Problem(
-            task.file, None, f"not scored: {type(e).__name__}: {e}")])
+            task.file, None, f"not scored: {type(e).__name__}: {e}")]), None
     seconds = time.perf_counter() - start
     part = {
         "version": PART_VERSION, "key": config.key(), "file": task.file,
         "sha256": task.sha256, "rows": rows, "usage": usage,
         "problems": [list(p) for p in problems], "seconds": seconds,
     }
-    write_atomic(task.part, json.dumps(part, separators=(",", ":")))
-    return TaskResult(task.file, True, problems, len(rows), seconds)
+    return (TaskResult(task.file, True, problems, len(rows), seconds),
+            json.dumps(part, separators=(",", ":")))
+
+
+def _run_task(task: _Task) -> TaskResult:
+    """Score one episode file and write its part."""
+    result, part = _score_task(task)
+    if part is not None:
+        write_atomic(task.part, part)
+    return result
 
 
 def _die_with_parent(parent: int) -> None:
@@ -561,10 +631,15 @@ def run_sweep(
     workers: int = 1,
     resume: bool = False,
     progress: bool | None = None,
+    backend: str = "local",
+    ray_address: str | None = None,
 ) -> SweepResult:
     """Score every episode of ``study`` into parts under ``<out>/parts`` and merge them.
 
-    ``workers`` processes (1: in this process) share the episodes; with ``resume`` finished
+    ``workers`` processes (1: in this process) share the episodes; ``backend="ray"`` runs
+    them as Ray tasks instead (:mod:`overcooked_po.evaluation.ray_backend`: ``workers`` Ray
+    workers, on a local Ray or on the cluster at ``ray_address``; the same parts and rows).
+    With ``resume`` finished
     parts written with the same settings for the same file content are kept and only the
     others run. ``progress``: a tqdm bar (None: only on a terminal). Files that cannot be
     scored are listed in ``problems`` (with the study's load problems) and skip no others.
@@ -577,12 +652,21 @@ def run_sweep(
     """
     if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
         raise OvercookedPOError(f"workers={workers!r}: need a whole number of processes >= 1")
+    if backend not in BACKENDS:
+        raise OvercookedPOError(f"backend={backend!r}: need one of {', '.join(BACKENDS)}")
+    if ray_address is not None and backend != "ray":
+        raise OvercookedPOError(f"ray_address={ray_address!r} needs backend='ray'")
     with lock_output(out):
+        if backend == "ray":
+            from . import ray_backend
+
+            with ray_backend.connect(workers, ray_address):
+                return _sweep(study, config, Path(out), workers, resume, progress, True)
         return _sweep(study, config, Path(out), workers, resume, progress)
 
 
 def _sweep(study: Study, config: SweepConfig, out: Path, workers: int, resume: bool,
-           progress: bool | None) -> SweepResult:
+           progress: bool | None, on_ray: bool = False) -> SweepResult:
     from tqdm import tqdm
 
     start = time.perf_counter()
@@ -600,11 +684,15 @@ def _sweep(study: Study, config: SweepConfig, out: Path, workers: int, resume: b
             results.append(TaskResult(task.file, True, [Problem(*p) for p in part["problems"]],
                                       len(part["rows"]), part["seconds"], resumed=True))
     todo = [t for t in tasks if t.file not in finished]
-    pool = _pool(config, workers, len(todo))
+    pool = None if on_ray else _pool(config, workers, len(todo))
     bar = tqdm(total=len(tasks), initial=len(finished), unit="round", desc="scoring",
                disable=(not progress) if progress is not None else None, dynamic_ncols=True)
     try:
-        if pool is None:
+        if on_ray:
+            from .ray_backend import ray_results
+
+            done = ray_results(config, todo, workers)
+        elif pool is None:
             _init_worker(config)
             done = (_run_task(t) for t in todo)
         else:
@@ -710,6 +798,8 @@ def write_parquet(rows: Sequence[Sequence[Any]], path: str | os.PathLike) -> Pat
         return None
     columns = {c: [r[i] for r in rows] for i, c in enumerate(COLUMNS)}
     columns["score"] = [float(v) for v in columns["score"]]
+    for c in ("confidence", "grader_score"):
+        columns[c] = [None if v == "" else float(v) for v in columns[c]]
     buffer = io.BytesIO()
     pq.write_table(pa.table(columns), buffer)
     return write_atomic(path, buffer.getvalue())

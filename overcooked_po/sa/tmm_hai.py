@@ -17,6 +17,9 @@
 
 Regions use the grader's fixed bands (rows y < 2 top, y > 2 bottom; columns x < 3 left,
 3-4 center-left, 5 center, 6-7 center-right, x > 7 right).
+
+:func:`grader_score` scores such an answer against a participant's option the way the grader
+did (its ``score_response``), which differs in places from RULES.md section 5's scoring.
 """
 
 from __future__ import annotations
@@ -27,6 +30,7 @@ from collections.abc import Mapping
 from ..belief.belief import Belief
 from ..belief.tmm_hai import TmmHaiDefects, as_defects
 from ..core.errors import QuestionError
+from ..core.layout import show
 from ..core.state import INGREDIENTS, Pos
 from .answers import (
     ActivityFact,
@@ -43,10 +47,18 @@ from .answers import (
     pot_fullness_option,
     soups_option,
 )
-from .questions import ACTIVITIES, POT_STATUS_OPTIONS, Query
+from .questions import (
+    ACTIVITIES,
+    NO_IDEA,
+    POT_FULLNESS_OPTIONS,
+    POT_STATUS_OPTIONS,
+    Query,
+    QueryLike,
+    as_query,
+)
 from .regions import Region
 
-__all__ = ["answer", "grader_response"]
+__all__ = ["GRADER_RESPONSES", "answer", "grader_response", "grader_score"]
 
 GETTING_INGREDIENT, GETTING_DISH, BRINGING_SOUP, IDLING = ACTIVITIES
 _GOAL_OPTION = {"ingredient_for_pot": GETTING_INGREDIENT, "dish_for_soup": GETTING_DISH,
@@ -154,3 +166,155 @@ def grader_response(a: Answer) -> str:
     if a.question_id == "ingredient_available":
         return "true" if a.fact.available else "false"
     return a.option.lower()
+
+
+# -- the grader's scoring ---------------------------------------------------------------------
+
+_ROWS, _COLUMNS = ("top", "center", "bottom"), ("left", "center-left", "center", "center-right",
+                                                  "right")
+#: Location strings the grader reads as its center cell.
+_CENTER = ("center", "center center", "center-ish", "center or in-between")
+#: The grader's steps of a goal, each read as the activity it belongs to.
+_GOAL_STEPS = {
+    "pick up ingredient": GETTING_INGREDIENT, "place ingredient into pot": GETTING_INGREDIENT,
+    "activate pot": GETTING_INGREDIENT, "picking up dish": GETTING_DISH,
+    "wait for cooking": GETTING_DISH, "place soup on dish": GETTING_DISH,
+    "place soup on counter": BRINGING_SOUP,
+}
+_YES_NO = {"definite yes": True, "likely yes": True, "true": True,
+           "definite no": False, "likely no": False, "false": False}
+
+
+def _lower(options: tuple[str, ...]) -> tuple[str, ...]:
+    return tuple(o.lower() for o in options)
+
+
+_LOCATIONS = tuple(f"{v} {h}" for v in _ROWS for h in _COLUMNS) + (
+    "center", "center-ish", "center or in-between", "left half", "right half",
+    "none available", "no idea")
+#: Per question id, the responses :func:`grader_score` reads (lower case; for
+#: ``soups_remaining`` also ``"<n> soups"`` for any count n >= 0).
+GRADER_RESPONSES: dict[str, tuple[str, ...]] = {
+    "ingredient_location": _LOCATIONS,
+    "agent_location": _LOCATIONS,
+    "ingredient_available": ("true", "false", "definite yes", "likely yes", "unsure",
+                             "likely no", "definite no", "no idea"),
+    "pot_fullness": _lower(POT_FULLNESS_OPTIONS),
+    "pot_status": _lower(POT_STATUS_OPTIONS),
+    "agent_activity": _lower(ACTIVITIES + (NO_IDEA,)) + tuple(_GOAL_STEPS),
+    "soups_remaining": ("no soups", "1-2 soups", "3-4 soups", "5+ soups", "no idea"),
+}
+
+
+def _place(s: str) -> tuple[str | None, str | None, bool]:
+    """(row, column, is a half) of a location string; None where it names none."""
+    if s in _CENTER:
+        return "center", "center", False
+    if s.endswith(" half"):
+        return None, s.removesuffix(" half"), True
+    if s == "none available":
+        return None, None, False
+    v, h = s.split(" ")
+    return v, h, False
+
+
+#: Column pairs that match: a center-left or center-right column and its side or the center.
+_NEIGHBOURS = ({"center-left", "left"}, {"center-left", "center"}, {"center-right", "right"},
+               {"center-right", "center"})
+
+
+def _columns_match(a: str | None, b: str | None) -> bool:
+    if a is None or b is None:
+        return False
+    return a == b or {a, b} in _NEIGHBOURS
+
+
+def _location_score(r: str, p: str) -> float:
+    if NO_IDEA.lower() in (r, p):
+        return 0.0
+    (rv, rh, r_half), (pv, ph, p_half) = _place(r), _place(p)
+    if (rv, rh) == (pv, ph) == ("center", "center"):
+        return 1.0
+    horizontal = _columns_match(rh, ph)
+    if r_half or p_half:
+        return float(horizontal)
+    return 0.5 * horizontal + 0.5 * (rv is not None and rv == pv)
+
+
+def _soups(s: str) -> int:
+    """The number of soups a soups string names (a bin by its lower edge)."""
+    return 0 if s == "no soups" else int(s.split(" ")[0].split("-")[0].rstrip("+"))
+
+
+def _soups_bin(n: int) -> int:
+    return 0 if n == 0 else 1 if n <= 2 else 2 if n <= 4 else 3
+
+
+def _check_response(query: Query, response: str) -> str:
+    r = response.lower()
+    qid = query.question_id
+    if r in GRADER_RESPONSES[qid]:
+        return r
+    head, _, tail = r.partition(" ")
+    if qid == "soups_remaining" and tail == "soups" and head.isdigit() and head.isascii():
+        return r
+    raise QuestionError(
+        f"grader response {show(response)} is not one of {qid!r}; valid: "
+        f"{list(GRADER_RESPONSES[qid])}" + (" or '<n> soups'" if qid == "soups_remaining"
+                                            else ""))
+
+
+def grader_score(answer_or_response: Answer | str | None, participant_option: str | None,
+                 query: QueryLike) -> float:
+    """The authors' grader's score (``grader.py`` ``score_response(question, model response,
+    participant response)``, as ``grade_user`` scores a model "w.r.t. user") of a model's
+    answer against a participant's option of ``query``, in [0, 1].
+
+    ``answer_or_response``: an :class:`Answer` to ``query`` (read through
+    :func:`grader_response`, so a location keeps its fine region) or a response string as the
+    grader's answers read (any case; :data:`GRADER_RESPONSES`); ``participant_option``: one of
+    ``query.options``. None on either side (no answer) scores 0; the grader raised on an empty
+    response. Anything else raises :class:`QuestionError`.
+
+    Where it differs from RULES.md section 5's scoring (each a behaviour of the grader's
+    ``score_response``, checked against it on every pair by the tests):
+
+    * the model's side is its fine region (``"top center-left"``), not its option, so a
+      center-left or center-right column matches "Center or In-Between" and "Center-ish"
+      horizontally as well as its side (RULES scores a fact the same way, but
+      :func:`overcooked_po.evaluation.models.option_score`, comparing options, cannot);
+    * "None available" against "None available" scores 0: the two words match neither a
+      column nor a row (RULES **(fix)**: 1). The authors' models never answered it (their
+      ``get_location_semantic`` raised where there was no such ingredient);
+    * "No idea" against "No idea" scores 1 for the pot and activity questions (exact
+      equality there), 0 elsewhere;
+    * a model's goal step (``"wait for cooking"``) reads as the activity ``smm_to_recipe``
+      maps it to; availability (``"true"`` / ``"false"`` as YES / NO, Likely and Definite
+      merged, "unsure" 0) and soups (a count ``"<n> soups"`` binned) score as RULES.
+    """
+    query = as_query(query)
+    if participant_option is not None:
+        query.check_option(participant_option)
+    if isinstance(answer_or_response, Answer):
+        if answer_or_response.query != query:
+            raise QuestionError(f"an answer to {answer_or_response.query} cannot be scored on "
+                                f"{query}; both must be the same query")
+        answer_or_response = grader_response(answer_or_response)
+    if answer_or_response is None or participant_option is None:
+        return 0.0
+    if not isinstance(answer_or_response, str):
+        raise QuestionError(f"grader response {show(answer_or_response)} must be an Answer, "
+                            "a string or None")
+    r, p = _check_response(query, answer_or_response), participant_option.lower()
+    qid = query.question_id
+    if qid in ("ingredient_location", "agent_location"):
+        return _location_score(r, p)
+    if qid == "ingredient_available":
+        return float(r in _YES_NO and p in _YES_NO and _YES_NO[r] == _YES_NO[p])
+    if qid == "agent_activity":
+        return float(_GOAL_STEPS.get(r, r).lower() == p)
+    if qid == "soups_remaining":
+        if NO_IDEA.lower() in (r, p):
+            return 0.0
+        return float(_soups_bin(_soups(r)) == _soups_bin(_soups(p)))
+    return float(r == p)
