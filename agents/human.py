@@ -65,6 +65,7 @@ import numpy as np
 
 from overcooked_po.belief.belief import Belief
 from overcooked_po.belief.trackers import Tracker, make_tracker
+from overcooked_po.core.checks import check_number
 from overcooked_po.core.errors import OvercookedPOError, ViewError
 from overcooked_po.core.layout import Layout
 from overcooked_po.core.rules import N_ACTIONS, STAY
@@ -95,19 +96,8 @@ def _number(
     open_low: bool = False, unit: str = "",
 ) -> None:
     """Raise naming ``HumanParams.<name>`` unless ``value`` is a number in the range."""
-    ok = not isinstance(value, bool) and isinstance(value, (int, float)) \
-        and not math.isnan(value)
-    if ok and integer:
-        ok = float(value).is_integer()
-    if ok:
-        ok = (low < value if open_low else low <= value) and value <= high
-    if not ok:
-        what = "a whole number" if integer else "a number"
-        bracket = "(" if open_low else "["
-        raise OvercookedPOError(
-            f"HumanParams.{name}={value!r} is invalid: expected {what}{unit} in "
-            f"{bracket}{low}, {high}]"
-        )
+    check_number("HumanParams", name, value, low, high, integer=integer, open_low=open_low,
+                 unit=unit)
 
 
 @dataclass(frozen=True)

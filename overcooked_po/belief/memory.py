@@ -36,6 +36,7 @@ from dataclasses import asdict, dataclass
 from functools import cache
 from typing import Any, NamedTuple
 
+from ..core.checks import check_number
 from ..core.errors import OvercookedPOError, RegistryError
 from ..sa import NO_IDEA, Query, answer
 from .belief import Belief
@@ -61,17 +62,7 @@ _AVAILABLE = "ingredient_available"
 def _check(name: str, value: Any, low: float, high: float, open_low: bool = False,
            integer: bool = False) -> None:
     """Raise naming ``HumanMemory.<name>`` unless ``value`` is a number in the range."""
-    ok = not isinstance(value, bool) and isinstance(value, (int, float)) and not math.isnan(value)
-    if ok and integer and not math.isinf(value):
-        ok = float(value).is_integer()
-    if ok:
-        ok = (low < value if open_low else low <= value) and value <= high
-    if not ok:
-        what = "a whole number" if integer else "a number"
-        raise OvercookedPOError(
-            f"HumanMemory.{name}={value!r} is invalid: expected {what} in "
-            f"{'(' if open_low else '['}{low}, {high}]"
-        )
+    check_number("HumanMemory", name, value, low, high, integer=integer, open_low=open_low)
 
 
 @dataclass(frozen=True)

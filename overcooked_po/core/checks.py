@@ -1,10 +1,12 @@
-"""Checks that a game state fits its kitchen, for states that come from outside the engine."""
+"""Checks for values that come from outside the engine: game states against their kitchen,
+numeric settings against their range."""
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
-from .errors import StateError
+from .errors import OvercookedPOError, StateError
 from .layout import Layout
 from .state import INGREDIENTS, OBJECT_KINDS, ORIENTATIONS, GameState, Obj
 
@@ -103,4 +105,26 @@ def check_state(layout: Layout, state: Any) -> None:
         raise StateError(
             f"state next_id {state.next_id!r} must be a whole number above every object id "
             f"(largest: {max(ids, default=-1)})"
+        )
+
+
+def check_number(
+    owner: str, name: str, value: Any, low: float, high: float, *, integer: bool = False,
+    open_low: bool = False, unit: str = "",
+) -> None:
+    """Raise naming ``<owner>.<name>`` unless ``value`` is a number in ``[low, high]``
+    (``(low, high]`` with ``open_low``; a whole number or inf with ``integer``; ``unit`` is
+    printed after the kind, e.g. ``" of seconds"``)."""
+    ok = not isinstance(value, bool) and isinstance(value, (int, float)) \
+        and not math.isnan(value)
+    if ok and integer and not math.isinf(value):
+        ok = float(value).is_integer()
+    if ok:
+        ok = (low < value if open_low else low <= value) and value <= high
+    if not ok:
+        what = "a whole number" if integer else "a number"
+        bracket = "(" if open_low else "["
+        raise OvercookedPOError(
+            f"{owner}.{name}={value!r} is invalid: expected {what}{unit} in "
+            f"{bracket}{low}, {high}]"
         )
