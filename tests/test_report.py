@@ -88,3 +88,60 @@ def test_views_are_grouped_by_shape_and_ordered_by_radius():
     assert order == ["full", "O4", "O9", "D4", "D4+los", "D9", "V3", "V6"]
     # a one-slot gap between shape groups
     assert list(x) == [0, 2, 3, 5, 6, 7, 9, 10]
+
+
+def _model_rows(scores: dict[str, dict[str, dict[str, float]]]) -> list[list]:
+    """model_vs_participant rows: ``scores[model][view][participant]``, the model its own
+    tracker."""
+    return [[p, "RSMM3", 30, 0, "soups_remaining", "", "No soups", v, m, m,
+             "model_vs_participant", x, "No soups", ""]
+            for m, by_view in scores.items() for v, by_p in by_view.items()
+            for p, x in by_p.items()]
+
+
+def test_tmm_hai_verdict_is_the_paired_test_not_the_papers_unpaired_one(tmp_path):
+    from scipy import stats
+
+    from overcooked_po.evaluation.report import tmm_hai_section
+
+    # participants differ a lot (0.2..0.9), and each loses 0.05-0.06 at V3: a clear paired
+    # drop that the unpaired test, swamped by the spread between participants, misses
+    base = {f"P{i}": 0.2 + 0.07 * i for i in range(11)}
+    v3 = {p: x - 0.05 - 0.001 * i for i, (p, x) in enumerate(base.items())}
+    flat = {"O9": base, "D4": dict(base), "V3": dict(base)}
+    s = summarize(_model_rows({"tmm-hai-shared": {"O9": base, "D4": dict(base), "V3": v3},
+                               "tmm-hai-fix-shared-belief": flat}))
+    assert stats.ttest_ind(list(base.values()), list(v3.values())).pvalue > 0.5
+    assert stats.ttest_rel(list(base.values()), list(v3.values())).pvalue < 0.001
+    text = "\n".join(tmm_hai_section(s, tmp_path))
+    assert "**it drops**" in text
+    assert "as in the paper, unpaired t: 0" in text
+    rows = {ln.split("|")[1].strip(): [c.strip() for c in ln.split("|")[2:-1]]
+            for ln in text.splitlines() if ln.startswith("| `")}
+    # verdict, reduced views below O9 with the paired test (Holm), as in the paper
+    assert rows["`tmm-hai-shared`"] == ["it drops", "1", "0"]
+    # identical at every view for every participant: nothing to test, not "no drop, p = 1"
+    assert rows["`tmm-hai-fix-shared-belief`"] == ["not testable", "0", "0"]
+    assert "`tmm-hai-fix-shared-belief` changes the answer (not testable)" in text
+
+
+def test_data_source_names_the_browser_study_and_the_participants_observation(tmp_path):
+    import gzip
+
+    from overcooked_po.evaluation.report import data_source
+
+    rec = tmp_path / "recorded"
+    rec.mkdir()
+    header = {"type": "header", "views": {"agent_0": "O4", "agent_1": "D4"},
+              "meta": {"server": "overcooked_po.study", "version": "9",
+                       "robot": {"name": "astar"}}}
+    with gzip.open(rec / "P1_RSMM3.jsonl.gz", "wt") as f:
+        f.write(json.dumps(header) + "\n")
+    text = data_source(str(rec))
+    assert text.startswith("recorded with the browser study")
+    assert "robot `astar` as A0 with view O4" in text and "view D4" in text
+    sim = tmp_path / "simulated"
+    sim.mkdir()
+    (sim / "study.json").write_text(json.dumps({
+        "settings": {"robot": "astar", "observation": "strict"}, "population": "H"}))
+    assert "playing under observation model `strict`" in data_source(str(sim))

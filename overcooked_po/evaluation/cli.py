@@ -2,6 +2,7 @@
 
     python evaluate.py                                   # the built-in study, paper-lp and lp
     python evaluate.py --study runs/study --workers 2 --out results
+    python evaluate.py --study runs/study --backend ray --workers 64 --ray-address HEAD:6379
     python evaluate.py --models lp,examples/custom_model.py:ForgetfulLP --robot-views O9,D4
     python evaluate.py --models paper-lp,lp,llm --llm-model llama3.1 \\
         --llm-base-url http://localhost:11434/v1
@@ -28,13 +29,15 @@ from contextlib import contextmanager
 from enum import IntEnum
 from pathlib import Path
 
-from ..core.errors import OutputError, OvercookedPOError, RegistryError
+from ..core.errors import ObservationError, OutputError, OvercookedPOError, RegistryError
 from ..data import DataError, Study, load_study
 from ..sa.llm_backends import DEFAULT_RETRIES, DEFAULT_TIMEOUT, LLMError
-from ..visibility import PAPER_ROBOT_VIEWS, USER_VIEW, View
+from ..visibility import PAPER_ROBOT_VIEWS, USER_VIEW, ObservationModel, View
 from .models import LLMSettings, load_model
 from .output import WriteError, lock_output, remove_temp_files
-from .sweep import SweepConfig, run_sweep, write_csv, write_parquet
+from .ray_backend import INSTALL as RAY_INSTALL
+from .ray_backend import available as ray_available
+from .sweep import BACKENDS, SweepConfig, run_sweep, write_csv, write_parquet
 
 __all__ = ["EXIT_CODES", "ExitCode", "build_parser", "main"]
 
@@ -165,15 +168,26 @@ def build_parser() -> argparse.ArgumentParser:
                    "checkpoint; only for checkpoints you trust, since unpickling can run any "
                    "code (without it only the weights and spaces are read)")
     p.add_argument("--models", default="paper-lp,lp", type=_list,
-                   help="comma-separated belief models: paper-lp, lp, llm, tmm-hai, "
+                   help="comma-separated belief models: paper-lp, lp, bayes, llm, tmm-hai, "
                    "tmm-hai-shared, tmm-hai-fix-<defect>, or a class as module:Class or "
                    "path/to/file.py:Class (default: paper-lp,lp)")
     p.add_argument("--robot-views", default=",".join(PAPER_ROBOT_VIEWS), type=_list,
                    help="comma-separated robot views, e.g. O9,D4,V3,full (default: the "
                    "paper's 14)")
     p.add_argument("--user-view", default=USER_VIEW, help="the participant's view (default D4)")
+    p.add_argument("--observation", default="paper", metavar="SPEC",
+                   help="observation model of the robot and the modelled participant (RULES "
+                   "§11): paper (default), strict, either with +los, or parts such as "
+                   "agents=in_view,held=always; with --robot the study is also simulated "
+                   "under it")
     p.add_argument("--workers", type=_workers, default=_cores(),
                    help=f"worker processes (default: all cores, here {_cores()})")
+    p.add_argument("--backend", choices=BACKENDS, default="local",
+                   help="where the participant-rounds run: local processes (default) or Ray "
+                   "tasks on --workers Ray workers (needs the ray extra); the same files")
+    p.add_argument("--ray-address", metavar="ADDR",
+                   help="with --backend ray: the Ray cluster to run on (host:port of its head, "
+                   "ray://host:port or auto; default: a local Ray)")
     p.add_argument("--out", default="results", metavar="DIR", type=_path,
                    help="output folder (default: results); one run at a time may use it")
     p.add_argument("--wait-for-lock", action="store_true",
@@ -183,6 +197,13 @@ def build_parser() -> argparse.ArgumentParser:
                    help="keep the finished participant-rounds in OUT/parts and run the rest")
     p.add_argument("--seed", type=_seed, default=0,
                    help="seed (>= 0) of the bootstrap intervals and plot jitter (default 0)")
+    p.add_argument("--fit", metavar="MODEL",
+                   help="also fit this model's parameters k-fold by participant and add its "
+                        "held-out scores as the model row MODEL-fit (models: lp-memory); "
+                        "writes fit.json")
+    p.add_argument("--folds", type=lambda t: _whole(t, 2, " folds"), default=5, metavar="K",
+                   help="folds of participants for --fit (default 5, at most the number of "
+                        "participants)")
     g = p.add_argument_group("llm model", "settings of the llm model (only with --models ...,llm)")
     g.add_argument("--llm-model", help="model name (default: $OVERCOOKED_PO_LLM_MODEL)")
     g.add_argument("--llm-base-url", help="OpenAI-compatible server, e.g. "
@@ -210,12 +231,24 @@ _LLM_FLAGS = ("llm_model", "llm_base_url", "llm_timeout", "llm_retries", "llm_ca
 
 def _check_flags(parser: argparse.ArgumentParser, args: argparse.Namespace) -> None:
     """Flags that only make sense together."""
+    if args.ray_address is not None and args.backend != "ray":
+        parser.error(f"--ray-address {args.ray_address!r} applies only to the Ray backend; "
+                     "add --backend ray")
+    if args.backend == "ray" and not ray_available():
+        parser.error(f"--backend ray needs Ray, which is not installed; install it with: "
+                     f"{RAY_INSTALL}")
     if args.participants is not None and not args.robot:
         parser.error("--participants needs --robot (it is the number of participants to "
                      "simulate with that robot); to score a recorded study, use --study")
     if args.trust_checkpoint and not (args.robot and _is_sb3(args.robot)):
         parser.error("--trust-checkpoint applies only to an SB3 robot (--robot sb3-...)"
                      + (f", not {args.robot!r}" if args.robot else ""))
+    if args.fit is not None:
+        from .fit import FIT_MODELS
+
+        if args.fit not in FIT_MODELS:
+            parser.error(f"--fit {args.fit!r} is invalid: the models that can be fitted are "
+                         f"{', '.join(FIT_MODELS)}")
     if "llm" not in args.models:
         given = [f"--{f.replace('_', '-')}" for f in _LLM_FLAGS if getattr(args, f)]
         if given:
@@ -271,7 +304,8 @@ def _simulate(args: argparse.Namespace) -> Path:
     extra = {"robot_kwargs": kw} if (kw := _robot_kwargs(args)) else {}
     participants = 30 if args.participants is None else args.participants
     return simulate_study(participants, GRADED, args.seed, Path(args.out) / "study",
-                          robot=args.robot, workers=args.workers, resume=args.resume, **extra)
+                          robot=args.robot, workers=args.workers, resume=args.resume,
+                          observation=args.observation, **extra)
 
 
 def _llm_settings(args: argparse.Namespace) -> LLMSettings:
@@ -297,7 +331,16 @@ def _prepare(args: argparse.Namespace) -> tuple[SweepConfig, list[str]]:
     if args.robot:
         _check_robot(args)
     llm = _llm_settings(args) if "llm" in args.models else None
-    return SweepConfig(tuple(args.models), robot_views, user_view, llm=llm), names
+    observation = str(ObservationModel.parse(args.observation))
+    if observation != "paper":
+        own = [spec for spec in args.models if spec != "llm" and callable(
+            getattr(load_model(spec).tracker, "chain", None))]
+        if own:
+            raise ObservationError(
+                f"--models {', '.join(own)}: these keep the study software's own chain and "
+                f"support only --observation paper, got --observation {observation}")
+    return SweepConfig(tuple(args.models), robot_views, user_view, llm=llm,
+                       observation=observation), names
 
 
 TMM_HAI_PREFIX = "tmm-hai:"
@@ -473,13 +516,33 @@ def _run(args: argparse.Namespace, config: SweepConfig, names: list[str], study_
             print(f"  {p}", file=sys.stderr)
     print(f"Scoring {len(study)} participant-rounds of {str(study_path)!r}: models "
           f"{', '.join(names)}; robot views {', '.join(config.robot_views)}; "
-          f"user view {config.user_view}; {args.workers} worker(s).", file=sys.stderr)
-    result = run_sweep(study, config, out, args.workers, args.resume)
-    return _finish(args, study_path, config, result, out, started)
+          f"user view {config.user_view}; {args.workers} {_kind(args)}.", file=sys.stderr)
+    fit = None
+    if args.fit is not None:
+        from .fit import folds
+
+        folds([e.participant for e in study], args.folds, args.seed)  # before the sweep
+    result = run_sweep(study, config, out, args.workers, args.resume, backend=args.backend,
+                       ray_address=args.ray_address)
+    if args.fit is not None and result.rows:
+        from .fit import fit_study, is_simulated
+
+        print(f"Fitting {args.fit} ({args.folds}-fold by participant)...", file=sys.stderr)
+        simulated = is_simulated(study_path)
+        fit, rows = fit_study(study, config, args.fit, out, args.folds, args.seed,
+                              args.workers, simulated)
+        result.rows.extend(rows)
+        fit = (fit, simulated)
+    return _finish(args, study_path, config, result, out, started, fit)
+
+
+def _kind(args: argparse.Namespace) -> str:
+    return "Ray worker(s)" if args.backend == "ray" else "worker(s)"
 
 
 def _finish(args, study_path: Path, config: SweepConfig, result, out: Path,
-            started: float) -> ExitCode:
+            started: float, fit: tuple | None = None) -> ExitCode:
+    from .calibration import write_calibration
     from .report import terminal_summary, write_figures, write_report
     from .stats import summarize
 
@@ -494,18 +557,26 @@ def _finish(args, study_path: Path, config: SweepConfig, result, out: Path,
             print(f"  {p}", file=sys.stderr)
         return ExitCode.BAD_INPUT
     summary = summarize(result.rows, args.seed)
-    figures = write_figures(summary, out)
+    figures = write_figures(summary, out, config.observation)
+    calibration = write_calibration(result.rows, out, config.observation)
+    figures += [f for f in calibration.paths if f.suffix == ".png"]
     scored = sum(t.ok for t in result.tasks)
     resumed = sum(t.resumed for t in result.tasks)
     load = ", ".join(f"{x:.1f}" for x in os.getloadavg()) if hasattr(os, "getloadavg") else "?"
     timing = (f"Scored {scored} of {len(result.tasks)} participant-rounds ({resumed} resumed "
               f"from {str(out / 'parts')!r}) in {result.seconds:.1f} s "
-              f"({time.perf_counter() - started:.1f} s in all) with {args.workers} worker(s) "
+              f"({time.perf_counter() - started:.1f} s in all) with {args.workers} {_kind(args)} "
               f"on {_cores()} cores; load average {load} (1, 5, 15 min).")
     report = write_report(summary, out, figures, study=str(study_path),
                           settings=config.describe(), problems=result.problems,
-                          usage=result.usage, timing=timing)
-    written += [*figures, report]
+                          usage=result.usage, timing=timing, calibration=calibration.lines)
+    if fit is not None:
+        from .fit import report_lines
+
+        with open(report, "a", encoding="utf-8") as f:
+            f.write("\n" + "\n".join(report_lines(*fit)) + "\n")
+        written.append(out / "fit.json")
+    written += [*figures, *(f for f in calibration.paths if f.suffix != ".png"), report]
     print(terminal_summary(summary, result.problems, result.usage, timing))
     print("\nWrote " + ", ".join(str(p) for p in written))
     return ExitCode.OK

@@ -304,12 +304,13 @@ def report_lines(result: FitResult, simulated: bool | None) -> list[str]:
               f"{result.held_out_agreement:.3f}."]
     plain = {n: "inf" if n != "p_miss" else 0.0 for n in result.grid}
     if all(f["params"] == plain for f in result.folds):
-        lines.append(
+        lines += [
+            "",
             "Every fold chose no forgetting, no capacity limit and no misses, so the fitted "
             "model answers as `lp`: no memory raised the training agreement above `lp`'s. "
             "Forgetting that shows as \"No idea\" or as guesses cannot be predicted option "
             "for option (and a model's \"No idea\" scores 0); only forgetting that changes "
-            "the answer, such as falling back on a farther ingredient, can be.")
+            "the answer, such as falling back on a farther ingredient, can be."]
     lines.append("")
     if simulated:
         lines.append(

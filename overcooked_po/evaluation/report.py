@@ -13,7 +13,10 @@ Figures written to the output folder:
 * ``confusion_<source>.png``: per question category, the participants' options against the
   truth's or a model's (at the full view), as heatmaps of counts with a colour bar;
 * ``tmm_hai_views.png`` (with the ``tmm-hai-shared`` model): agreement by robot view of the
-  study software, each defect fixed alone, and the LP models.
+  study software, each defect fixed alone, and the LP models;
+* ``calibration.png`` and ``calibration.csv`` (with a tracker that states probabilities, such
+  as ``bayes``): written by :mod:`overcooked_po.evaluation.calibration`, whose section the
+  report embeds.
 
 ``report.md`` opens with where the data came from; its detail tables are CSV files beside it
 (:data:`CSV_FILES`: means per view, every paired and unpaired test, confusion counts).
@@ -28,13 +31,23 @@ import math
 import re
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
 from ..sa import QUESTIONS
 from .output import write_atomic
-from .stats import PAPER, PairedTest, Stat, Summary, category_options, ttest
+from .stats import (
+    GRADER,
+    PAPER,
+    PairedTest,
+    Stat,
+    Summary,
+    category_options,
+    holm_adjust,
+    paired_test,
+    ttest,
+)
 
 __all__ = [
     "CSV_FILES", "FIGURES", "data_source", "headline", "terminal_summary", "tmm_hai_section",
@@ -120,22 +133,32 @@ _COLORS = ("tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple", "tab:
            "tab:pink", "tab:olive")
 
 
-def write_figures(s: Summary, out: str | Path) -> list[Path]:
+def write_figures(s: Summary, out: str | Path, observation: str = "paper") -> list[Path]:
     """Write the figures (see the module docstring) into ``out``, each atomically; their
-    paths. Raises :class:`~overcooked_po.evaluation.output.WriteError` when a write fails."""
+    paths. Every figure of the robot's beliefs names the ``observation`` model they were
+    scored under when it is not ``paper`` (RULES §11). Legends sit outside the axes, and one
+    name has one colour in every figure. Raises :class:`~overcooked_po.evaluation.output.WriteError`
+    when a write fails."""
     plt = _plt()
+    from matplotlib.ticker import MaxNLocator
+
     out = Path(out)
     paths = []
 
+    names = list(dict.fromkeys([*s.trackers, *s.models]))
+    color = {name: _COLORS[k % len(_COLORS)] for k, name in enumerate(names)}
+
     def save(fig, name: str) -> None:
-        fig.tight_layout()
+        # the participants against the truth hold no robot belief
+        if observation != "paper" and name != FIGURES[0]:
+            fig.suptitle(f"observation model: {observation}", fontsize=9)
         png = io.BytesIO()
         fig.savefig(png, dpi=200, format="png")
         plt.close(fig)
         paths.append(write_atomic(out / name, png.getvalue()))
 
     x = np.arange(len(s.layouts))
-    fig, ax = plt.subplots(figsize=(1.6 * len(s.layouts) + 2, 3.6))
+    fig, ax = plt.subplots(figsize=(1.6 * len(s.layouts) + 2, 3.6), layout="constrained")
     _boxes(ax, [s.round_scores("participant_vs_true", lay) for lay in s.layouts], x, 0.5,
            _COLORS[0], s.seed)
     ax.set_xticks(x, s.layouts)
@@ -145,22 +168,21 @@ def write_figures(s: Summary, out: str | Path) -> list[Path]:
     ax.set_title("Participants vs truth")
     save(fig, FIGURES[0])
 
-    fig, ax = plt.subplots(figsize=(1.6 * len(s.layouts) + 2, 3.6))
+    fig, ax = plt.subplots(figsize=(1.6 * len(s.layouts) + 2, 3.6), layout="constrained")
     n = max(len(s.trackers), 1)
     width = 0.8 / n
     for k, t in enumerate(s.trackers):
         pos = x - 0.4 + width * (k + 0.5)
         _boxes(ax, [s.round_scores("pred_vs_participant", lay, s.reference, t)
-                    for lay in s.layouts], pos, width * 0.9, _COLORS[k % len(_COLORS)],
-               s.seed + k)
-        ax.plot([], [], color=_COLORS[k % len(_COLORS)], lw=6, alpha=0.5, label=t)
+                    for lay in s.layouts], pos, width * 0.9, color[t], s.seed + k)
+        ax.plot([], [], color=color[t], lw=6, alpha=0.5, label=t)
     ax.set_xticks(x, s.layouts)
     ax.set_xlabel("kitchen (layout)")
     ax.set_ylim(-0.05, 1.05)
     ax.set_ylabel("mean SA score per participant")
     ax.set_title(f"pred vs participants (robot view {s.reference})")
     if s.trackers:
-        ax.legend(title="tracker", fontsize=8)
+        fig.legend(title="tracker", fontsize=8, loc="outside right upper")
     save(fig, FIGURES[1])
 
     views, xv = view_positions(s.views)
@@ -170,47 +192,55 @@ def write_figures(s: Summary, out: str | Path) -> list[Path]:
                [(t, [s.stat("pred_vs_participant", v, t) for v in views]) for t in s.trackers]),
               ("model vs participants",
                [(m, [s.model_stat(v, m) for v in views]) for m in s.models])]
+    # no empty panels: a line needs a scored view, a panel a line
+    panels = [(title, [(label, st) for label, st in lines
+                       if any(not math.isnan(x.mean) for x in st)]) for title, lines in panels]
     panels = [p for p in panels if p[1]] or [("no robot view scored", [])]
     slots = xv[-1] + 1 if len(xv) else 1
     with plt.rc_context(_rc()):
         width = (0.6 + 0.16 * slots) * len(panels)
         fig, axes = plt.subplots(1, len(panels), squeeze=False, sharey=True,
-                                 figsize=(min(7.0, max(5.0, width)), 2.9))
+                                 figsize=(min(7.0, max(5.0, 2.1 * len(panels), width)), 3.2),
+                                 layout="constrained")
+        handles: dict[str, Any] = {}
         for ax, (title, lines) in zip(axes[0], panels, strict=True):
             for k, (label, stats) in enumerate(lines):
                 mean = np.array([st.mean for st in stats])
                 err = np.array([[st.mean - st.lo for st in stats],
                                 [st.hi - st.mean for st in stats]])
-                ax.errorbar(xv + 0.15 * (k - (len(lines) - 1) / 2), mean, yerr=err,
-                            marker="o", ms=2.5, capsize=1.5, lw=1.0, elinewidth=0.8,
-                            label=label,
-                            color=_COLORS[k % len(_COLORS)])
+                bars = ax.errorbar(xv + 0.15 * (k - (len(lines) - 1) / 2), mean, yerr=err,
+                                   marker="o", ms=2.5, capsize=1.5, lw=1.0, elinewidth=0.8,
+                                   color=color[label])
+                handles.setdefault(label, bars)
             ax.set_xticks(xv, views, rotation=90)
             ax.set_title(title)
             ax.set_xlabel("robot view")
             ax.set_ylim(0, 1.05)
             ax.grid(alpha=0.3)
-            if lines:
-                ax.legend(loc="best")
+        if handles:
+            fig.legend(handles.values(), handles.keys(), loc="outside lower center",
+                       ncols=min(len(handles), 4), frameon=False)
         axes[0][0].set_ylabel("mean SA score\n(95% CI over participants)")
         save(fig, FIGURES[2])
 
         fig, ax = plt.subplots(figsize=(min(7.0, max(3.5, 1.0 + 0.1 * slots
-                                                     * max(len(s.models), 1))), 2.8))
+                                                     * max(len(s.models), 1))), 3.0),
+                               layout="constrained")
         width = 0.8 / max(len(s.models), 1)
         for k, m in enumerate(s.models):
             stats = [s.model_stat(v, m) for v in views]
             mean = np.array([st.mean for st in stats])
             err = np.array([[st.mean - st.lo for st in stats], [st.hi - st.mean for st in stats]])
             ax.bar(xv - 0.4 + width * (k + 0.5), mean, width * 0.95, yerr=err, capsize=1.5,
-                   label=m, color=_COLORS[k % len(_COLORS)])
+                   label=m, color=color[m])
         ax.set_xticks(xv, views, rotation=90)
         ax.set_ylim(0, 1.05)
-        ax.set_xlabel("robot view (grouped by shape, by radius in cells)")
+        ax.set_xlabel("robot view (shape, radius in cells)")
         ax.set_ylabel("model vs participants\n(mean, 95% CI)")
         ax.set_title("Models per robot view")
         if s.models:
-            ax.legend(loc="upper right", ncols=min(len(s.models), 3))
+            fig.legend(loc="outside lower center", ncols=min(len(s.models), 3),
+                       frameon=False)
         else:
             ax.text(0.5, 0.5, "no model scored", transform=ax.transAxes, ha="center")
         save(fig, FIGURES[3])
@@ -222,7 +252,7 @@ def write_figures(s: Summary, out: str | Path) -> list[Path]:
             cols = min(2, len(categories))
             rows = math.ceil(len(categories) / cols)
             fig, axes = plt.subplots(rows, cols, figsize=(4.3 * cols, 3.7 * rows),
-                                     squeeze=False)
+                                     squeeze=False, layout="constrained")
             for ax in axes.flat[len(categories):]:
                 fig.delaxes(ax)
             for ax, qid in zip(axes.flat, categories, strict=False):
@@ -238,7 +268,8 @@ def write_figures(s: Summary, out: str | Path) -> list[Path]:
                 ax.set_ylabel("participant's option")
                 ax.set_xlabel("truth's option" if source == "true"
                               else f"{source}'s option (robot view {s.reference})")
-                fig.colorbar(im, ax=ax, shrink=0.8, label="answers")
+                fig.colorbar(im, ax=ax, shrink=0.8, label="answers",
+                             ticks=MaxNLocator(integer=True))  # counts
             save(fig, f"confusion_{_slug(source)}.png")
     return paths
 
@@ -297,7 +328,7 @@ def _paired_cells(t: PairedTest) -> list[str]:
 
 def _smallest(tests: Sequence[PairedTest]) -> PairedTest | None:
     real = [t for t in tests if not math.isnan(t.p_t_holm)]
-    return min(real, key=lambda t: t.p_t_holm) if real else None
+    return min(real, key=lambda t: (t.p_t_holm, t.p_t)) if real else None
 
 
 def _paired_verdict(tests: Sequence[PairedTest], ref: str) -> str:
@@ -398,12 +429,65 @@ def data_source(study: str, settings: dict[str, Any] | None = None) -> str:
         return (f"simulated by this package (`{meta.get('simulator', '?')}` "
                 f"{meta.get('version', '')}): robot `{cfg.get('robot', '?')}` as A0 with view "
                 f"{cfg.get('robot_view', '?')}, simulated participants as A1 with view "
-                f"{cfg.get('user_view', '?')}, population `{meta.get('population', '?')}`, "
-                f"seed {cfg.get('seed', '?')} (`{name}`)")
+                f"{cfg.get('user_view', '?')}{_played_under(cfg)}, population "
+                f"`{meta.get('population', '?')}`, seed {cfg.get('seed', '?')} (`{name}`)")
     if study.startswith("tmm-hai:"):
         return f"imported from the tmm-hai logs `{study.removeprefix('tmm-hai:')}`"
-    return ("recorded episodes (the browser study or `overcooked_po.data.Recorder`; the folder "
-            "has no `study.json` or `import.json`)")
+    header = _first_header(folder)
+    meta = header.get("meta") if isinstance(header.get("meta"), dict) else {}
+    if meta.get("server") == "overcooked_po.study":
+        robot = meta.get("robot") if isinstance(meta.get("robot"), dict) else {}
+        views = header.get("views") if isinstance(header.get("views"), dict) else {}
+        return (f"recorded with the browser study (`overcooked_po.study` "
+                f"{meta.get('version', '')}): robot `{robot.get('name', '?')}` as A0 with view "
+                f"{views.get('agent_0', '?')}, people as A1 with view "
+                f"{views.get('agent_1', '?')} (from the episode headers)")
+    return ("recorded episodes (`overcooked_po.data.Recorder` or another recorder; the folder "
+            "has no `study.json` or `import.json` and its episodes are not from the browser "
+            "study)")
+
+
+def _played_under(settings: dict[str, Any]) -> str:
+    """The clause ", playing under observation model X" when a study's settings name one."""
+    obs = settings.get("observation")
+    if obs is None:
+        return ""
+    text = obs if isinstance(obs, str) else json.dumps(obs, sort_keys=True)
+    return f", playing under observation model `{text}`"
+
+
+def _played_differently(study: str, observation: str) -> str:
+    """The clause "; the study itself was played under `X`" when a simulated study's manifest
+    (``study.json``; no entry: ``paper``) names another observation model than the one the
+    evaluation used."""
+    try:
+        meta = json.loads((Path(study) / "study.json").read_text())
+    except (OSError, ValueError):
+        return ""
+    cfg = meta.get("settings") if isinstance(meta, dict) else None
+    played = (cfg.get("observation") if isinstance(cfg, dict) else None) or "paper"
+    if played == observation:
+        return ""
+    return f"; the study itself was played under `{played}`"
+
+
+def _first_header(folder: Path) -> dict[str, Any]:
+    """The header (first line) of the first episode file under ``folder``; {} if none can be
+    read."""
+    import gzip
+
+    from ..data.study import episode_files
+
+    try:
+        files = episode_files(folder) if folder.is_dir() else []
+        if not files:
+            return {}
+        opener = gzip.open if files[0].name.endswith(".gz") else open
+        with opener(files[0], "rb") as f:
+            header = json.loads(f.readline(1 << 20))
+    except (OSError, ValueError, EOFError):
+        return {}
+    return header if isinstance(header, dict) else {}
 
 
 def _csv(path: Path, header: Sequence[str], rows: Sequence[Sequence[Any]]) -> Path:
@@ -455,9 +539,12 @@ def write_csvs(s: Summary, out: str | Path) -> list[Path]:
 
 def write_report(s: Summary, out: str | Path, figures: Sequence[Path], *,
                  study: str, settings: dict[str, Any], problems: Sequence[Any] = (),
-                 usage: dict | None = None, timing: str = "") -> Path:
+                 usage: dict | None = None, timing: str = "",
+                 calibration: Sequence[str] = ()) -> Path:
     """Write ``report.md`` into ``out`` (figures embedded by relative path) and the detail
-    tables :data:`CSV_FILES` beside it, atomically; the report's path."""
+    tables :data:`CSV_FILES` beside it, atomically; the report's path. ``calibration``: the
+    lines of the calibration section (:func:`overcooked_po.evaluation.calibration.
+    write_calibration`), placed after the study software's section."""
     out = Path(out)
     ref = s.reference
     write_csvs(s, out)
@@ -467,7 +554,7 @@ def write_report(s: Summary, out: str | Path, figures: Sequence[Path], *,
           f"- Source: {data_source(study, settings)}.",
           f"- {len(s.participants)} participants, {len(s.layouts)} layouts "
           f"({', '.join(s.layouts)}), {s.n_answers} scored SA answers.",
-          f"- Observation model: `{observation}`.",
+          f"- Observation model: `{observation}`{_played_differently(study, observation)}.",
           f"- Compared: trackers {', '.join(f'`{t}`' for t in s.trackers) or 'none'}; models "
           f"{', '.join(f'`{m}`' for m in s.models) or 'none'}; robot views "
           f"{', '.join(s.views)} (reference **{ref}**); user view "
@@ -570,6 +657,7 @@ def write_report(s: Summary, out: str | Path, figures: Sequence[Path], *,
         L.append("")
 
     L += tmm_hai_section(s, out)
+    L += list(calibration)
 
     confusions = [(source, f"confusion_{_slug(source)}.png") for source in ["true", *s.models]]
     confusions = [(src, name) for src, name in confusions if any(p.name == name for p in figures)]
@@ -593,32 +681,46 @@ STUDY_MODEL = "tmm-hai-shared"
 TMM_HAI_FIGURE = "tmm_hai_views.png"
 
 
-def _view_drop(s: Summary, model: str) -> tuple[float, str | None, int, int]:
-    """(reference mean - lowest reduced-view mean, that view, reduced views significantly
-    below the reference (t-test p < 0.05), reduced views tested) of a model's agreement."""
+class _Drop(NamedTuple):
+    """Whether a model's agreement drops from the reference view (paired tests, Holm across
+    the reduced views) and what the paper's unpaired test says."""
+
+    verdict: str  # "it drops", "no significant drop" or "not testable"
+    drop: float  # reference mean - lowest reduced-view mean
+    worst: str | None  # that view
+    below: int  # reduced views significantly below the reference, paired t, Holm p < 0.05
+    below_paper: int  # the same with the paper's unpaired t-test, p < 0.05
+    tested: int  # reduced views scored
+    lowest: PairedTest | None  # the paired test with the smallest Holm p
+
+
+def _view_drop(s: Summary, model: str) -> _Drop:
+    """A model's drop in agreement from the reference view (see :class:`_Drop`)."""
     ref = s.reference
+    tests = [t for label, t in s.paired_view_tests if label == f"model {model} vs participant"
+             and not math.isnan(t.mean_b)]
     base = s.model_scores(ref, model)
-    worst, worst_v, below, tested = math.nan, None, 0, 0
-    for v in s.views:
-        if v == ref:
-            continue
-        m = s.model_stat(v, model).mean
-        if math.isnan(m):
-            continue
-        tested += 1
-        if worst_v is None or m < worst:
-            worst, worst_v = m, v
-        t = ttest(ref, base, v, s.model_scores(v, model))
-        below += t.significant and t.mean_b < t.mean_a
-    drop = s.model_stat(ref, model).mean - worst if worst_v is not None else math.nan
-    return drop, worst_v, below, tested
+    worst = min(tests, key=lambda t: t.mean_b, default=None)
+    below = sum(t.significant and t.diff < 0 for t in tests)
+    paper = [ttest(ref, base, t.b, s.model_scores(t.b, model)) for t in tests]
+    below_paper = sum(t.significant and t.mean_b < t.mean_a for t in paper)
+    if below:
+        verdict = "it drops"
+    elif tests and all(t.degenerate for t in tests):
+        verdict = "not testable"
+    else:
+        verdict = "no significant drop"
+    drop = s.model_stat(ref, model).mean - worst.mean_b if worst else math.nan
+    return _Drop(verdict, drop, worst.b if worst else None, below, below_paper, len(tests),
+                 _smallest(tests))
 
 
 def tmm_hai_section(s: Summary, out: str | Path) -> list[str]:
     """The report section on the study software (``tmm-hai-*`` models): does its ``pred``
-    agreement with the participants drop with the robot's view (H2), and which defect, fixed
-    alone, changes that answer; draws ``tmm_hai_views.png`` into ``out``. Empty without the
-    ``tmm-hai-shared`` model or with fewer than two views."""
+    agreement with the participants drop with the robot's view (H2: paired tests per
+    participant, Holm-corrected across the reduced views; the paper's unpaired t-test beside
+    them), and which defect, fixed alone, changes that answer; draws ``tmm_hai_views.png``
+    into ``out``. Empty without the ``tmm-hai-shared`` model or with fewer than two views."""
     if STUDY_MODEL not in s.models or len(s.views) < 2 or s.reference is None:
         return []
     fixes = [m for m in s.models if m.startswith("tmm-hai-fix-")]
@@ -627,55 +729,101 @@ def tmm_hai_section(s: Summary, out: str | Path) -> list[str]:
     others = [m for m in ("tmm-hai", "paper-lp", "lp") if m in s.models
               and not (m == "tmm-hai" and same)]
     ref = s.reference
+    drops = {m: _view_drop(s, m) for m in [STUDY_MODEL, *fixes, *others]}
 
-    def verdict(m: str) -> tuple[bool, float, str]:
-        drop, v, below, tested = _view_drop(s, m)
-        text = (f"from {_f(s.model_stat(ref, m).mean)} at {ref} to "
-                f"{_f(s.model_stat(v, m).mean)} at {v} (a drop of {drop:.3f}); significantly "
-                f"lower at {below} of {tested} reduced views") if v else "no reduced view scored"
-        return below > 0, drop, text
+    def text(m: str) -> str:
+        d = drops[m]
+        if d.worst is None:
+            return "no reduced view scored"
+        out = (f"from {_f(s.model_stat(ref, m).mean)} at {ref} to "
+               f"{_f(s.model_stat(d.worst, m).mean)} at {d.worst} (a drop of {d.drop:.3f}); "
+               f"significantly lower at {d.below} of {d.tested} reduced views (paired t, "
+               f"Holm p < 0.05")
+        if d.lowest is not None:
+            out += (f"; smallest Holm p = {_p(d.lowest.p_t_holm)} at {d.lowest.b}, b - a = "
+                    f"{d.lowest.diff:+.3f} [{d.lowest.lo:+.3f}, {d.lowest.hi:+.3f}], dz = "
+                    f"{_f(d.lowest.dz, 2)}")
+        elif d.verdict == "not testable":
+            out += "; every participant scores the same at every view: not testable"
+        return out + f"; as in the paper, unpaired t: {d.below_paper})"
 
-    drops, base_drop, base_text = verdict(STUDY_MODEL)
+    base = drops[STUDY_MODEL]
     L = ["## The study software and its defects", "",
          f"`{STUDY_MODEL}` is the authors' study software as it ran (RULES §10: its three-model "
          "chain with one shared robot/pred belief and its grader's answer rules); each "
          "`tmm-hai-fix-<defect>` is the same with one defect fixed, `tmm-hai` with independent "
-         "beliefs. Agreement is each model's option against the participant's.", "",
-         f"- H2 with the study software as it was: agreement {base_text}: "
-         f"**{'it drops' if drops else 'no significant drop'}** with the robot's view."]
+         "beliefs. Agreement is each model's option against the participant's; views are "
+         f"compared with {ref} within participants.", "",
+         f"- H2 with the study software as it was: agreement {text(STUDY_MODEL)}: "
+         f"**{base.verdict}** with the robot's view."]
     for m in fixes:
-        d, drop, text = verdict(m)
-        change = "changes the answer" if d != drops else "keeps the answer"
-        L.append(f"- `{m}` {change}: {text}; the drop changes by {drop - base_drop:+.3f}.")
+        d = drops[m]
+        change = "changes the answer" if d.verdict != base.verdict else "keeps the answer"
+        L.append(f"- `{m}` {change} ({d.verdict}): {text(m)}; the drop changes by "
+                 f"{d.drop - base.drop:+.3f}.")
+    L += ["", f"Reduced views below {ref}, out of {base.tested}: paired t-test with Holm "
+          "correction (the verdict) and, as in the paper, the unpaired `scipy.stats.ttest_ind` "
+          "(p < 0.05, uncorrected):", ""]
+    L += _table(["model", "verdict", "paired (Holm)", "as in the paper (unpaired)"],
+                [[f"`{k}`", d.verdict, d.below, d.below_paper] for k, d in drops.items()])
     header = ["view", STUDY_MODEL, *fixes, *others]
     rows = [[v] + [_f(s.model_stat(v, m).mean) for m in header[1:]] for v in s.views]
     L += [""] + _table(header, rows) + ["", f"![study software by view]({TMM_HAI_FIGURE})", ""]
+    L += _grader_lines(s, [m for m in header[1:] if m.startswith("tmm-hai")])
     plt = _plt()
     fig, ax = plt.subplots(figsize=(8.5, 4.5))
-    x = np.arange(len(s.views))
+    views, x = view_positions(s.views)
     markers = "sv^D<>P*"
-    study = [s.model_stat(v, STUDY_MODEL).mean for v in s.views]
+    study = [s.model_stat(v, STUDY_MODEL).mean for v in views]
     for k, m in enumerate(fixes):
-        y = [s.model_stat(v, m).mean for v in s.views]
+        y = [s.model_stat(v, m).mean for v in views]
         label = f"study, {m.removeprefix('tmm-hai-fix-')} fixed" + (
             " (= study)" if np.allclose(y, study, equal_nan=True) else "")
         ax.plot(x, y, marker=markers[k % 8], lw=1.5, ms=7, alpha=0.85, label=label)
     for m in others:
-        ax.plot(x, [s.model_stat(v, m).mean for v in s.views], marker="o", ls="--", lw=1.5,
+        ax.plot(x, [s.model_stat(v, m).mean for v in views], marker="o", ls="--", lw=1.5,
                 label=m)
     ax.plot(x, study, marker="o", lw=3,
             color="black", zorder=5, label=f"study software ({STUDY_MODEL})")
-    ax.set_xticks(x, s.views)
+    ax.set_xticks(x, views)
     ax.set_ylim(0, 1)
-    ax.set_xlabel("robot view")
+    ax.set_xlabel("robot view (grouped by shape, by radius in cells)")
     ax.set_ylabel("pred agreement with participants")
-    ax.set_title("The study software by robot view, each defect fixed alone, and the LP models")
+    ax.set_title("The study software by robot view"
+                 + (", each defect fixed alone" if fixes else "")
+                 + (", and the LP models" if any(m != "tmm-hai" for m in others) else ""))
     ax.grid(axis="y", alpha=0.3)
     ax.legend(fontsize=8, loc="center left", bbox_to_anchor=(1.0, 0.5))
     png = io.BytesIO()
-    fig.savefig(png, dpi=110, format="png", bbox_inches="tight")
+    fig.savefig(png, dpi=200, format="png", bbox_inches="tight")
     plt.close(fig)
     write_atomic(Path(out) / TMM_HAI_FIGURE, png.getvalue())
+    return L
+
+
+def _grader_lines(s: Summary, models: Sequence[str]) -> list[str]:
+    """The study software's models scored as the authors' grader scored them (the
+    ``grader_score`` column) beside the option score, by view, and H2 under that scoring."""
+    ref = s.reference
+    models = [m for m in models if not math.isnan(s.grader_stat(ref, m).mean)]
+    if not models:
+        return []
+    header = ["view"] + [f"{m} ({k})" for m in models for k in ("option", "grader")]
+    rows = [[v] + [_f(st.mean) for m in models for st in (s.model_stat(v, m),
+                                                           s.grader_stat(v, m))]
+            for v in s.views]
+    L = ["Scored as the authors' grader scored them (`grader_score`: its `score_response`, "
+         "which reads a location by its fine region and never credits \"None available\"; "
+         "`sa.tmm_hai.grader_score`) beside the option score used for every model:", ""]
+    L += _table(header, rows) + [""]
+    if STUDY_MODEL in models:
+        key = (GRADER, s.model_trackers[STUDY_MODEL], STUDY_MODEL)
+        base = s.per_participant.get((key[0], ref, *key[1:]), {})
+        tests = holm_adjust([paired_test(ref, base, v, s.per_participant.get(
+            (key[0], v, *key[1:]), {}), s.seed) for v in s.views if v != ref])
+        below = sum(t.significant and t.diff < 0 for t in tests)
+        L += [f"- H2 under the grader's scoring: `{STUDY_MODEL}` is significantly lower at "
+              f"{below} of {len(tests)} reduced views (paired t, Holm p < 0.05).", ""]
     return L
 
 

@@ -49,6 +49,9 @@ P, L, Q, PO, VIEW, TRACKER, MODEL, CMP, SCORE, OPT, REF = (
     _C["robot_view"], _C["tracker"], _C["model"], _C["comparison"], _C["score"], _C["option"],
     _C["reference_option"],
 )
+GS = _C["grader_score"]
+#: The summary key (in place of a comparison) of the ``grader_score`` of model rows.
+GRADER = "grader_vs_participant"
 
 #: What the paper reports (RULES.md section 8), for the report to compare against.
 PAPER = {
@@ -235,7 +238,8 @@ def category_options(question_id: str) -> list[str]:
 class Summary:
     """What the report needs from the rows (see the module docstring for the statistics).
 
-    ``per_participant[(comparison, view, tracker, model)]`` maps participant -> mean score;
+    ``per_participant[(comparison, view, tracker, model)]`` maps participant -> mean score
+    (comparison :data:`GRADER` for the ``grader_score`` of the study software's models);
     ``per_round[...]`` the same per ``(participant, layout)``; ``stats`` holds the
     :class:`Stat` of every such key.
     """
@@ -284,6 +288,11 @@ class Summary:
         """The :class:`Stat` of a model against the participants at a view."""
         return self.stat("model_vs_participant", view, self.model_trackers[model], model)
 
+    def grader_stat(self, view: str, model: str) -> Stat:
+        """The :class:`Stat` of a model's ``grader_score`` (the authors' grader's scoring) at
+        a view (NaN mean for a model without one)."""
+        return self.stat(GRADER, view, self.model_trackers.get(model, ""), model)
+
     def round_scores(self, comparison: str, layout: str, view: str = "", tracker: str = "",
                      model: str = "") -> list[float]:
         """Per-participant scores of one condition on one layout."""
@@ -310,6 +319,10 @@ def summarize(rows: Sequence[Sequence[Any]], seed: int = 0) -> Summary:
         s = float(r[SCORE])
         sums[key][r[P]].append(s)
         rounds[key][r[P], r[L]].append(s)
+        if len(r) > GS and r[GS] not in ("", None):
+            graded = (GRADER, r[VIEW], r[TRACKER], r[MODEL])
+            sums[graded][r[P]].append(float(r[GS]))
+            rounds[graded][r[P], r[L]].append(float(r[GS]))
         cmp = r[CMP]
         if cmp == "participant_vs_true":
             n_answers += 1

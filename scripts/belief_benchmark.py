@@ -1,0 +1,462 @@
+"""The belief benchmark: every tracker and ``pred`` model, by robot view, under the paper's and
+the strict observation model (RULES §11), written to ``docs/belief_benchmark.md``.
+
+One command does everything: for ``paper`` it scores the built-in synthetic study (simulated
+under the paper's observation model); for ``strict`` it first simulates the same study (same
+settings and seed, so the same participants) with the participants themselves playing under
+``strict``, into ``OUT/study-strict`` (kept and reused while its settings match), then scores
+it with the trackers under ``strict`` too. The scoring, means, bootstrap intervals and paired
+tests are evaluate.py's (:func:`overcooked_po.evaluation.run_sweep`,
+:func:`overcooked_po.evaluation.summarize`); its detail CSVs go beside the document.
+
+    python scripts/belief_benchmark.py                  # the full benchmark into docs/
+    python scripts/belief_benchmark.py --quick --out /tmp/bb --doc /tmp/bb/benchmark.md
+
+``--quick`` (a short simulated study of 3 participants under each observation model, robot
+views O9, D4 and V3) is for tests: well under a minute.
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime
+import io
+import math
+import os
+import shlex
+import sys
+import time
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from overcooked_po.belief.memory import MEMORY_MODEL  # noqa: E402
+from overcooked_po.core.errors import OvercookedPOError  # noqa: E402
+from overcooked_po.data import load_study  # noqa: E402
+from overcooked_po.data.simulate import (  # noqa: E402
+    DEFAULT_CREATED,
+    DEFAULT_SETTINGS,
+    MANIFEST,
+    default_study,
+    simulate_study,
+)
+from overcooked_po.evaluation import SweepConfig, run_sweep, summarize  # noqa: E402
+from overcooked_po.evaluation.fit import FitResult, fit_study, report_lines  # noqa: E402
+from overcooked_po.evaluation.output import write_atomic  # noqa: E402
+from overcooked_po.evaluation.report import data_source, view_positions, write_csvs  # noqa: E402
+from overcooked_po.evaluation.stats import PairedTest, Stat, Summary  # noqa: E402
+from overcooked_po.visibility import PAPER_ROBOT_VIEWS, View  # noqa: E402
+
+OBSERVATIONS = ("paper", "strict")
+#: Trackers, each also a ``pred`` model (its pred belief answered by its rules); then
+#: ``lp``'s pred seen through a human memory with default parameters. The memory's fitted
+#: variant, ``lp-memory-fit``, is scored on held-out participants only.
+MODELS = ("paper-lp", "lp", "bayes", MEMORY_MODEL)
+#: Folds of the fit, by participant (``--quick``: one participant per fold).
+FOLDS = 5
+#: ``--quick``: a short study of its own under each observation model (the first question
+#: pause only, at tick 300), three views.
+QUICK_SETTINGS = {"n_participants": 3, "layouts": ["RSMM3", "RSMM4"], "horizon": 310}
+QUICK_VIEWS = ("O9", "D4", "V3")
+DOC = ROOT / "docs" / "belief_benchmark.md"
+OUT = ROOT / "results" / "belief_benchmark"
+
+
+def _f(x: float) -> str:
+    return "n/a" if math.isnan(x) else f"{x:.3f}"
+
+
+def _ci(s: Stat) -> str:
+    return "n/a" if math.isnan(s.mean) else f"{s.mean:.3f} [{s.lo:.3f}, {s.hi:.3f}]"
+
+
+def _p(x: float) -> str:
+    return "n/a" if math.isnan(x) else ("<0.001" if x < 0.001 else f"{x:.3f}")
+
+
+def _p_eq(x: float) -> str:
+    """``= 0.012`` or ``< 0.001``."""
+    text = _p(x)
+    return text.replace("<", "< ") if text.startswith("<") else f"= {text}"
+
+
+def _table(header: Sequence[str], rows: Sequence[Sequence[Any]]) -> list[str]:
+    out = ["| " + " | ".join(header) + " |", "|---|" + "---:|" * (len(header) - 1)]
+    return out + ["| " + " | ".join(str(c) for c in r) + " |" for r in rows]
+
+
+# -- the studies -------------------------------------------------------------------------------
+
+
+def _settings(observation: str, quick: bool) -> dict[str, Any]:
+    """The built-in study's settings (``--quick``: with :data:`QUICK_SETTINGS`) under
+    ``observation``, as the simulator's manifest writes them."""
+    settings = dict(DEFAULT_SETTINGS, **(QUICK_SETTINGS if quick else {}))
+    if observation != "paper":
+        settings["observation"] = observation
+    return settings
+
+
+def _matches(folder: Path, settings: dict[str, Any]) -> bool:
+    """Whether ``folder`` holds a complete study simulated with ``settings``."""
+    import json
+
+    from overcooked_po import __version__
+
+    try:
+        manifest = json.loads((folder / MANIFEST).read_text())
+    except (OSError, ValueError):
+        return False
+    return (manifest.get("version") == __version__ and manifest.get("settings") == settings
+            and all((folder / f).is_file() for f in manifest.get("files", ())))
+
+
+def study_folder(observation: str, quick: bool, out: Path, workers: int
+                 ) -> tuple[Path, bool]:
+    """The study of one observation model: the built-in one for ``paper``, else the same
+    study (same settings and seed: the same participants) simulated with the participants
+    playing under ``observation``, into ``out/study-<observation>`` (reused while its settings
+    match); with ``quick``, a short study for either. Also whether it was simulated now."""
+    if observation == "paper" and not quick:
+        return default_study(workers=workers, progress=False), False
+    settings = _settings(observation, quick)
+    folder = out / f"study-{observation}"
+    if _matches(folder, settings):
+        return folder, False
+    kwargs = {k: settings[k] for k in ("robot", "robot_view", "user_view", "horizon")}
+    simulate_study(settings["n_participants"], settings["layouts"], settings["seed"], folder,
+                   workers=workers, progress=False, created=DEFAULT_CREATED, overwrite=True,
+                   observation=observation, **kwargs)
+    return folder, True
+
+
+# -- scoring ------------------------------------------------------------------------------------
+
+
+def score(study_path: Path, observation: str, views: Sequence[str], models: Sequence[str],
+          out: Path, details: Path, workers: int, seed: int, folds: int
+          ) -> tuple[Summary, FitResult, float]:
+    """evaluate's sweep of one study under one observation model (its parts in ``out``), its
+    fit of ``lp-memory`` (``folds``-fold by participant; the held-out rows join the sweep's as
+    ``lp-memory-fit``; ``fit.json`` into ``details``) and the summary of both; seconds."""
+    study = load_study(study_path, verify=False)
+    start = time.perf_counter()
+    config = SweepConfig(tuple(models), tuple(views), observation=observation)
+    result = run_sweep(study, config, out, workers, progress=False)
+    if result.failed:
+        raise SystemExit(f"{len(result.failed)} participant-rounds of {study_path} failed: "
+                         + "; ".join(str(p) for t in result.failed for p in t.problems))
+    fit, held_out = fit_study(study, config, MEMORY_MODEL, details, folds, seed, workers,
+                              simulated=True)
+    return summarize(result.rows + held_out, seed), fit, time.perf_counter() - start
+
+
+# -- what the document says ------------------------------------------------------------------
+
+
+def _model_tests(s: Summary) -> list[tuple[str, PairedTest]]:
+    """Model against model at one view (Holm across the views of the pair)."""
+    return list(s.paired_model_tests)
+
+
+def _view_tests(s: Summary, model: str) -> list[PairedTest]:
+    """A model's reference view against each reduced view (Holm across the reduced views)."""
+    return [t for label, t in s.paired_view_tests if label == f"model {model} vs participant"]
+
+
+def smallest_significant(tests: Sequence[tuple[str, PairedTest]]) -> tuple[str, PairedTest] | None:
+    """The significant test (Holm-adjusted paired t p < 0.05) with the smallest absolute
+    difference, with its label."""
+    sig = [(k, t) for k, t in tests if t.significant]
+    return min(sig, key=lambda kt: abs(kt[1].diff)) if sig else None
+
+
+def _difference(t: PairedTest) -> str:
+    return (f"{t.b} - {t.a} = {t.diff:+.3f} [95% CI {t.lo:+.3f}, {t.hi:+.3f}], dz = "
+            f"{t.dz:.2f}, Holm-adjusted p {_p_eq(t.p_t_holm)} (paired t, n = {t.n})")
+
+
+def view_effects(s: Summary) -> list[str]:
+    """A table: per model, its agreement at the reference view, its lowest reduced view with
+    the paired difference there, and how many reduced views are significantly lower or
+    higher (paired t, Holm across the reduced views) or not testable."""
+    ref = s.reference
+    rows = []
+    for m in s.models:
+        tests = _view_tests(s, m)
+        lowest = min(tests, key=lambda t: t.mean_b, default=None)
+        rows.append([
+            f"`{m}`", _f(s.model_stat(ref, m).mean),
+            "n/a" if lowest is None else "the same at every view"
+            if all(t.degenerate for t in tests) else f"{lowest.b}: {_f(lowest.mean_b)}",
+            "n/a" if lowest is None or lowest.degenerate else
+            f"{lowest.diff:+.3f} [{lowest.lo:+.3f}, {lowest.hi:+.3f}]",
+            f"{sum(t.significant and t.diff < 0 for t in tests)} / "
+            f"{sum(t.significant and t.diff > 0 for t in tests)}",
+            str(sum(t.degenerate for t in tests))])
+    n = len(s.views) - 1
+    return [f"Agreement against {ref}, paired per participant ({n} reduced views; lower / "
+            "higher: paired t, Holm p < 0.05; not testable: every participant scores the same "
+            f"as at {ref}):", ""] + _table(
+        ["model", ref, "lowest view", f"lowest - {ref} [95% CI]", "lower / higher",
+         "not testable"], rows)
+
+
+def ranges(s: Summary) -> list[str]:
+    """Two sentences: per tracker its robot-vs-truth accuracy and per model its agreement, at
+    the reference view and at its lowest view."""
+    ref = s.reference
+
+    def span(name: str, stats: dict[str, Stat]) -> str:
+        known = {v: st.mean for v, st in stats.items() if not math.isnan(st.mean)}
+        if not known:
+            return f"`{name}` n/a"
+        low = min(known, key=known.get)
+        if max(known.values()) - known[low] < 1e-9:
+            return f"`{name}` {_f(known[low])} at every view"
+        return f"`{name}` {_f(stats[ref].mean)} -> {_f(known[low])} ({low})"
+
+    robot = [span(t, {v: s.stat("robot_vs_true", v, t) for v in s.views}) for t in s.trackers]
+    agree = [span(m, {v: s.model_stat(v, m) for v in s.views}) for m in s.models]
+    return [f"Robot vs truth, {ref} -> lowest view: {'; '.join(robot)}.",
+            f"Agreement with the participants, {ref} -> lowest view: {'; '.join(agree)}."]
+
+
+def separation(s: Summary) -> list[str]:
+    """How many model pairs differ, and the smallest significant differences between models
+    and between views, one sentence each."""
+    falls = [m for m in s.models
+             if any(t.significant and t.diff < 0 for t in _view_tests(s, m))]
+    out = [f"Agreement is significantly lower than at {s.reference} at some reduced view for "
+           f"{len(falls)} of {len(s.models)} models"
+           + (f" ({', '.join(f'`{m}`' for m in falls)})." if falls else
+              ": these data show no drop with smaller views.")]
+    views = smallest_significant([(m, t) for m in s.models for t in _view_tests(s, m)])
+    models = smallest_significant(_model_tests(s))
+    n_pairs = len(_model_tests(s))
+    n_sig = sum(t.significant for _, t in _model_tests(s))
+    out.append(f"Models separated: {n_sig} of {n_pairs} comparisons (each pair of the "
+               f"{len(s.models)} models at each of the {len(s.views)} views) differ "
+               "significantly (paired t, Holm across the views of each pair).")
+    same: dict[tuple[str, str], list[bool]] = {}
+    for _, t in _model_tests(s):
+        same.setdefault((t.a, t.b), []).append(t.degenerate)
+    twins = [f"`{a}` and `{b}`" for (a, b), deg in same.items() if all(deg)]
+    if twins:
+        out.append(f"Indistinguishable (the same score for every participant at every view): "
+                   f"{'; '.join(twins)}.")
+    if models is None:
+        out.append("Smallest significant difference between models: none; at this sample no "
+                   "pair of models differs significantly at any view.")
+    else:
+        v, t = models
+        out.append(f"Smallest significant difference between models: `{t.b}` vs `{t.a}` at "
+                   f"{v}: {_difference(t)}.")
+    if views is None:
+        out.append("Smallest significant difference between views: none.")
+    else:
+        m, t = views
+        out.append(f"Smallest significant difference between views: `{m}` at {t.b} vs "
+                   f"{t.a}: {_difference(t)}.")
+    return out
+
+
+def figure(s: Summary, observation: str, path: Path) -> Path:
+    """Robot vs truth per tracker and agreement with the participants per model, by view."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    views, x = view_positions(s.views)
+    breaks = np.flatnonzero(np.diff(x) > 1) + 1  # no line across a gap between view shapes
+    names = list(dict.fromkeys([*s.trackers, *s.models]))  # one colour per name
+    palette = plt.get_cmap("tab10").colors
+    colors = {n: palette[k % len(palette)] for k, n in enumerate(names)}
+    panels = [("robot vs truth", "robot belief's answers vs truth",
+               [(t, [s.stat("robot_vs_true", v, t) for v in views]) for t in s.trackers]),
+              ("pred model vs participants", "model's options vs participants'",
+               [(m, [s.model_stat(v, m) for v in views]) for m in s.models])]
+    rc = {"font.size": 9, "axes.titlesize": 10, "axes.labelsize": 9, "xtick.labelsize": 8,
+          "ytick.labelsize": 8, "legend.fontsize": 8}
+    handles = {}
+    with plt.rc_context(rc):
+        fig, axes = plt.subplots(1, 2, figsize=(7.0, 3.4), sharey=True)
+        for ax, (title, ylabel, lines) in zip(axes, panels, strict=True):
+            for k, (label, stats) in enumerate(lines):
+                mean = np.array([st.mean for st in stats])
+                err = np.array([[st.mean - st.lo for st in stats],
+                                [st.hi - st.mean for st in stats]])
+                shift = 0.12 * (k - (len(lines) - 1) / 2)
+                for group in np.split(np.arange(len(x)), breaks):
+                    handles[label] = ax.errorbar(
+                        x[group] + shift, mean[group], yerr=err[:, group], marker="o", ms=2.5,
+                        capsize=1.5, lw=1.0, elinewidth=0.8, color=colors[label])
+            ax.set_xticks(x, views, rotation=90)
+            ax.tick_params(labelleft=True)
+            ax.set_title(title)
+            ax.set_xlabel("robot view (by shape, radius in cells)")
+            ax.set_ylim(0, 1.05)
+            ax.grid(alpha=0.3)
+            ax.set_ylabel(f"mean SA score, 95% CI\n({ylabel})")
+        fig.legend([handles[n] for n in names], names, loc="lower center", ncols=len(names),
+                   frameon=False)
+        fig.suptitle(f"Observation model: {observation}", fontsize=10)
+        fig.tight_layout(rect=(0, 0.07, 1, 1))
+        png = io.BytesIO()
+        fig.savefig(png, dpi=200, format="png")
+        plt.close(fig)
+    return write_atomic(path, png.getvalue())
+
+
+def section(s: Summary, fit: FitResult, observation: str, source: str, figure_name: str,
+            details: str) -> list[str]:
+    """The document's part on one observation model."""
+    ref = s.reference
+    L = [f"## Observation model `{observation}`", "",
+         f"Data: {source}; {len(s.participants)} participants, {len(s.layouts)} kitchens, "
+         f"{s.n_answers} SA answers. Reference view {ref}.", ""]
+    L += ["Robot belief vs truth (the robot tracker's answers against the true belief's; mean "
+          "over participants, 95% bootstrap CI):", ""]
+    L += _table(["view", *s.trackers],
+                [[v, *[_ci(s.stat("robot_vs_true", v, t)) for t in s.trackers]]
+                 for v in s.views])
+    L += ["", "`pred` model vs participants (the model's option against the participant's, "
+          "`option_score`; mean over participants, 95% bootstrap CI):", ""]
+    L += _table(["view", *s.models],
+                [[v, *[_ci(s.model_stat(v, m)) for m in s.models]] for v in s.views])
+    L += ["", f"![{observation}]({figure_name})", ""]
+    L += view_effects(s)
+    L += ["", f"Every paired and unpaired test, and the means per view: `{details}`.", ""]
+    fitted = report_lines(fit, simulated=True)
+    return L + ["#" + fitted[0], *fitted[1:], ""]
+
+
+def write_doc(doc: Path, runs: dict[str, dict[str, Any]], command: str, wall_s: float,
+              load: tuple[tuple[float, ...], tuple[float, ...]], views: Sequence[str],
+              quick: bool) -> Path:
+    """Write the benchmark document (and its figures beside it)."""
+    models = list(runs[OBSERVATIONS[0]]["summary"].models)
+    trackers = list(runs[OBSERVATIONS[0]]["summary"].trackers)
+    started, ended = load
+    now = datetime.datetime.now(datetime.timezone.utc)
+    if tuple(views) == PAPER_ROBOT_VIEWS:
+        views_text = "the paper's 14 robot views"
+    elif set(views) < set(PAPER_ROBOT_VIEWS):
+        views_text = f"{len(views)} of the paper's 14 robot views ({', '.join(views)})"
+    else:
+        views_text = "robot views " + ", ".join(views)
+    L = ["# Belief benchmark: trackers and pred models by robot view and observation model",
+         "",
+         f"Generated by `{command}` on {now:%Y-%m-%d %H:%M} UTC: {wall_s:.0f} s wall time "
+         f"on {os.cpu_count()} cores, load average "
+         f"{', '.join(f'{x:.1f}' for x in started)} at the start and "
+         f"{', '.join(f'{x:.1f}' for x in ended)} at the end (1, 5, 15 min)"
+         + (" (`--quick`: a smoke test, not the benchmark)" if quick else "") + ".", "",
+         f"- Compared: trackers {', '.join(f'`{t}`' for t in trackers)} (robot belief vs "
+         f"truth) and `pred` models {', '.join(f'`{m}`' for m in models)} (agreement with "
+         f"the participants), at {views_text}; the participant's view is D4.",
+         "- Observation models (RULES §11): `paper`, where every agent and every held item is "
+         "always seen, and `strict`, where other agents, what they hold, and pot contents "
+         "and cooking are seen only inside the view. Under `strict` the participants "
+         "themselves played under `strict`.",
+         "- Statistics are evaluate.py's: each participant's mean over their answers in a "
+         "condition; means over participants with 95% percentile bootstrap intervals; views "
+         "and models compared within participants by paired t-tests (Wilcoxon beside them in "
+         "the CSV), Holm-corrected across the views compared; a comparison where every "
+         "participant scores the same is not testable.",
+         f"- `{MEMORY_MODEL}-fit` is `{MEMORY_MODEL}` with its parameters fitted on training "
+         "participants and scored on held-out ones only (k-fold by participant, each fitted "
+         "memory section says which split); every other model has no fitted parameters, so "
+         "its scores on held-out participants are its scores on all of them.",
+         "- The participants are simulated (`agents.human.SimulatedHuman`): what holds here "
+         "holds for that population; the fitted-memory sections say how far it carries.", ""]
+    L += ["## Headline", ""]
+    for obs in OBSERVATIONS:
+        summary = runs[obs]["summary"]
+        L += [f"- `{obs}`: {line}" for line in ranges(summary) + separation(summary)]
+    L.append("")
+    for obs in OBSERVATIONS:
+        run = runs[obs]
+        L += section(run["summary"], run["fit"], obs, run["source"], run["figure"], run["details"])
+        L.append(f"Scored in {run['seconds']:.0f} s" + (
+            f" after simulating the study in {run['simulated_s']:.0f} s."
+            if run.get("simulated_s") else "."))
+        L.append("")
+    return write_atomic(doc, "\n".join(L))
+
+
+def _views(text: str) -> tuple[str, ...]:
+    try:
+        views = tuple(dict.fromkeys(str(View.parse(v.strip())) for v in text.split(",")
+                                    if v.strip()))
+    except OvercookedPOError as e:
+        raise argparse.ArgumentTypeError(str(e)) from None
+    if len(views) < 2:
+        raise argparse.ArgumentTypeError(f"{text!r}: need at least two robot views")
+    return views
+
+
+def _load() -> tuple[float, ...]:
+    return os.getloadavg() if hasattr(os, "getloadavg") else (math.nan,) * 3
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the benchmark and write the document; 0 when done."""
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0].replace("\n", " "))
+    ap.add_argument("--quick", action="store_true",
+                    help=f"a smoke test of well under a minute: a short simulated study "
+                    f"({QUICK_SETTINGS['n_participants']} participants, "
+                    f"{QUICK_SETTINGS['horizon']} ticks on {', '.join(QUICK_SETTINGS['layouts'])})"
+                    f" under each observation model, views {', '.join(QUICK_VIEWS)}")
+    ap.add_argument("--out", type=Path, default=OUT,
+                    help="working folder: the simulated strict study and the sweeps' parts "
+                    "(default: results/belief_benchmark)")
+    ap.add_argument("--doc", type=Path, default=DOC,
+                    help="the document to write; figures and CSVs go into a folder of the same "
+                    "name beside it (default: docs/belief_benchmark.md)")
+    ap.add_argument("--workers", type=int, default=os.cpu_count() or 1,
+                    help="processes (default: all cores)")
+    ap.add_argument("--views", type=_views, default=None,
+                    help="comma-separated robot views (default: the paper's 14; --quick: "
+                    f"{','.join(QUICK_VIEWS)})")
+    ap.add_argument("--seed", type=int, default=0, help="bootstrap seed (default 0)")
+    args = ap.parse_args(argv)
+    if args.workers < 1:
+        ap.error(f"--workers {args.workers}: need at least 1")
+    command = "python scripts/belief_benchmark.py" + (
+        " " + shlex.join(argv if argv is not None else sys.argv[1:])
+        if (argv if argv is not None else sys.argv[1:]) else "")
+    start, load_start = time.perf_counter(), _load()
+    views = args.views or (QUICK_VIEWS if args.quick else PAPER_ROBOT_VIEWS)
+    assets = args.doc.with_suffix("")
+    runs = {}
+    for obs in OBSERVATIONS:
+        t0 = time.perf_counter()
+        folder, simulated = study_folder(obs, args.quick, args.out, args.workers)
+        simulated_s = time.perf_counter() - t0 if simulated else None
+        print(f"{obs}: scoring {folder}", file=sys.stderr)
+        details = assets / obs
+        details.mkdir(parents=True, exist_ok=True)
+        summary, fit, seconds = score(folder, obs, views, MODELS, args.out / obs, details,
+                                      args.workers, args.seed,
+                                      QUICK_SETTINGS["n_participants"] if args.quick else FOLDS)
+        write_csvs(summary, details)
+        fig = figure(summary, obs, assets / f"{obs}.png")
+        runs[obs] = {"summary": summary, "fit": fit, "source": data_source(str(folder)),
+                     "figure": os.path.relpath(fig, args.doc.parent),
+                     "details": os.path.relpath(details, args.doc.parent) + "/",
+                     "seconds": seconds, "simulated_s": simulated_s}
+    doc = write_doc(args.doc, runs, command, time.perf_counter() - start, (load_start, _load()),
+                    views, args.quick)
+    print(f"wrote {doc}", file=sys.stderr)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,94 @@
+"""scripts/belief_benchmark.py: the one command behind docs/belief_benchmark.md."""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from overcooked_po.evaluation.stats import summarize
+
+ROOT = Path(__file__).resolve().parents[1]
+SCRIPT = ROOT / "scripts" / "belief_benchmark.py"
+
+
+def _script():
+    spec = importlib.util.spec_from_file_location("belief_benchmark", SCRIPT)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def _rows(scores: dict[str, dict[str, dict[str, float]]]) -> list[list]:
+    """model_vs_participant rows: ``scores[model][view][participant]``."""
+    return [[p, "RSMM3", 30, 0, "soups_remaining", "", "No soups", v, m, m,
+             "model_vs_participant", x, "No soups", ""]
+            for m, by_view in scores.items() for v, by_p in by_view.items()
+            for p, x in by_p.items()]
+
+
+def test_smallest_significant_difference_is_the_smallest_of_the_significant_ones():
+    bench = _script()
+    base = {f"P{i}": 0.3 + 0.03 * i for i in range(12)}
+
+    def plus(d: float, jitter: float = 0.004) -> dict[str, float]:
+        return {p: x + d + jitter * (i % 3) for i, (p, x) in enumerate(base.items())}
+
+    views = ("O9", "V3")
+    s = summarize(_rows({
+        "a": {v: dict(base) for v in views},
+        "b": {v: plus(0.1) for v in views},  # a steady 0.1 above a
+        "c": {v: plus(0.3) for v in views},  # 0.3 above a, 0.2 above b
+        # 0.02 above a on average, but far up and down: differs significantly only from c
+        "d": {v: {p: x + (0.32 if i % 2 else -0.28) for i, (p, x) in enumerate(base.items())}
+              for v in views},
+    }))
+    view, t = bench.smallest_significant(s.paired_model_tests)
+    assert {t.a, t.b} == {"a", "b"} and abs(t.diff) == pytest.approx(0.104, abs=1e-3)
+    assert t.significant and t.lo <= t.diff <= t.hi
+    lines = bench.separation(s)
+    line = next(ln for ln in lines if ln.startswith("Smallest significant difference between "
+                                                    "models"))
+    assert "`b` vs `a`" in line and "+0.104" in line and "Holm-adjusted p" in line
+    # every model is flat across views: nothing significant there, and said so
+    assert "Smallest significant difference between views: none." in lines
+    assert bench.smallest_significant([]) is None
+
+
+def test_quick_run_writes_the_document_for_both_observation_models(tmp_path):
+    doc = tmp_path / "docs" / "bench.md"
+    run = subprocess.run(
+        [sys.executable, str(SCRIPT), "--quick", "--out", str(tmp_path / "work"), "--doc",
+         str(doc), "--workers", "1"], capture_output=True, text=True, timeout=300)
+    assert run.returncode == 0, run.stderr
+    text = doc.read_text()
+    assert "--quick" in text and re.search(r"\d+ s wall time", text)
+    assert "load average" in text
+    for obs in ("paper", "strict"):
+        assert f"## Observation model `{obs}`" in text
+        figure = tmp_path / "docs" / "bench" / f"{obs}.png"
+        assert figure.stat().st_size > 20_000
+        assert f"](bench/{obs}.png)" in text
+        with open(tmp_path / "docs" / "bench" / obs / "tests_paired.csv") as f:
+            assert len(f.readlines()) > 1
+    head = text[text.index("## Headline"):text.index("## Observation model")]
+    assert head.count("Smallest significant difference between models:") == 2
+    assert "3 participants" in text
+    # the strict participants were simulated by the package, playing under strict
+    manifest = json.loads((tmp_path / "work" / "study-strict" / "study.json").read_text())
+    assert manifest["settings"]["n_participants"] == 3
+    assert manifest["settings"]["observation"] == "strict"
+    strict = text[text.index("## Observation model `strict`"):]
+    assert "simulated by this package" in strict and "playing under observation model `strict`" \
+        in strict
+    # the fitted memory is scored on held-out participants, its split written beside the doc
+    assert "lp-memory-fit" in strict and "3-fold by participant" in strict
+    fit = json.loads((tmp_path / "docs" / "bench" / "strict" / "fit.json").read_text())
+    assert sorted(p for f in fit["folds"] for p in f["held_out"]) == ["P1", "P2", "P3"]
+    # rows: one per robot view of the quick run, a column per tracker
+    assert re.search(r"^\| V3 \| \d\.\d{3} \[", text, re.M)
