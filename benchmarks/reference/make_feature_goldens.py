@@ -47,6 +47,7 @@ from types import SimpleNamespace
 
 import numpy as np
 import overcooked_ai_py  # noqa: F401  (prints gym's deprecation banner)
+from make_overcooked_ai_goldens import CLASSIC_LAYOUTS, OVERCOOKED_AI_VERSION, REPO_ROOT
 from overcooked_ai_py.mdp.actions import Action, Direction
 from overcooked_ai_py.mdp.overcooked_mdp import OvercookedGridworld, OvercookedState
 from overcooked_ai_py.planning.planners import (
@@ -55,23 +56,8 @@ from overcooked_ai_py.planning.planners import (
     MotionPlanner,
 )
 
-try:
-    from importlib.metadata import version as _pkg_version
-
-    OVERCOOKED_AI_VERSION = _pkg_version("overcooked-ai")
-except Exception:  # pragma: no cover
-    OVERCOOKED_AI_VERSION = "unknown"
-
-REPO_ROOT = Path(__file__).resolve().parents[2]
 DEFAULT_OUT = REPO_ROOT / "tests" / "data" / "overcooked_ai_features_golden.json.gz"
 
-CLASSIC_LAYOUTS = [
-    "cramped_room",
-    "asymmetric_advantages",
-    "coordination_ring",
-    "forced_coordination",
-    "counter_circuit_o_1order",
-]
 COOK_TIME = 20  # ticks, the classic kitchens' cook time
 MOTIONS = Direction.ALL_DIRECTIONS + [Action.STAY]
 
