@@ -19,9 +19,14 @@ on the assumptions of one simulator only.
     per counter and pot the content last seen and when, no inference rule, so it never
     deduces a change it did not see), the same perception and attention, and ACT-R's
     base-level memory with literature values: decay ``d = 0.5`` (ACT-R's default, Anderson &
-    Lebiere 1998, *The Atomic Components of Thought*), retrieval threshold ``tau = -0.704``
-    and activation noise ``s = 0.255`` (fitted to vocabulary learning by Pavlik & Anderson
-    2005, *Cognitive Science* 29, 559-586; a different task, used here as typical values).
+    Lebiere 1998, *The Atomic Components of Thought*; the ``:bll`` default), retrieval
+    threshold ``tau = -0.704`` and activation noise ``s = 0.255`` (fitted to vocabulary
+    learning by Pavlik & Anderson 2005, "Practice and forgetting effects on vocabulary
+    memory", *Cognitive Science* 29, 559-586, doi:10.1207/s15516709cog0000_14; a different
+    task, used here as typical values). Their model times traces in seconds, as this one does,
+    but lets each trace's decay grow with the activation at its presentation,
+    ``d_i = c exp(m_{i-1}) + a`` with ``c = 0.217`` and ``a = 0.177``; here ``d`` is fixed at
+    ACT-R's default, so only ``tau`` and ``s`` are theirs.
 ``interference``
     Perfect perception and attention (every object in its view is seen every tick), a store of
     sightings with no inference, and forgetting by interference instead of time: a fact about

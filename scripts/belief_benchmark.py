@@ -44,6 +44,7 @@ from overcooked_po.data.simulate import (  # noqa: E402
     DEFAULT_SETTINGS,
     MANIFEST,
     default_study,
+    play_summary,
     simulate_study,
 )
 from overcooked_po.evaluation import SweepConfig, run_sweep, summarize  # noqa: E402
@@ -56,12 +57,19 @@ from overcooked_po.evaluation.probes import (  # noqa: E402
     write_probes,
 )
 from overcooked_po.evaluation.report import (  # noqa: E402
+    MIXED_CSV,
     base_rate_flag,
     data_source,
+    mixed_lines,
     view_differences_figure,
     write_csvs,
 )
-from overcooked_po.evaluation.stats import PairedTest, Stat, Summary  # noqa: E402
+from overcooked_po.evaluation.stats import (  # noqa: E402
+    EQUIVALENCE_MARGIN,
+    PairedTest,
+    Stat,
+    Summary,
+)
 from overcooked_po.sa.memory import MEMORY_MODEL  # noqa: E402
 from overcooked_po.visibility import PAPER_ROBOT_VIEWS, View  # noqa: E402
 
@@ -264,10 +272,13 @@ def separation(s: Summary) -> list[str]:
     and between views, one sentence each."""
     falls = [m for m in s.belief_models
              if any(t.significant and t.diff < 0 for t in _view_tests(s, m))]
+    tests = [t for m in s.belief_models for t in _view_tests(s, m)]
+    same = sum(not t.significant and t.equivalent for t in tests)
+    named = f" ({', '.join(f'`{m}`' for m in falls)})" if falls else ""
     out = [f"Model agreement is significantly lower than at {s.reference} at some reduced view for "
-           f"{len(falls)} of {len(s.belief_models)} models"
-           + (f" ({', '.join(f'`{m}`' for m in falls)})." if falls else
-              ": these data show no drop with smaller views.")]
+           f"{len(falls)} of {len(s.belief_models)} models{named}. Equivalent to {s.reference} "
+           f"within +/-{EQUIVALENCE_MARGIN:.2f} (TOST, Holm p < 0.05): {same} of {len(tests)} "
+           "model-view pairs; any other pair is neither shown lower nor shown the same."]
     views = smallest_significant([(m, t) for m in s.belief_models for t in _view_tests(s, m)])
     models = smallest_significant(_model_tests(s))
     n_pairs = len(_model_tests(s))
@@ -375,6 +386,11 @@ def section(s: Summary, fit: FitResult, population: str, observation: str, sourc
                 [[v, *[_ci(s.model_stat(v, m)) for m in s.models]] for v in s.views])
     L += ["", f"![{population} under {observation}]({figure_name})", ""]
     L += view_effects(s)
+    if s.mixed:
+        L += ["", "Answer-level mixed model over every view (score ~ view narrowing + layout + "
+              "question, random intercept and narrowing slope per participant; narrowing 0 at "
+              f"{ref}, 1 at the narrowest view, linear in cells lost; `{MIXED_CSV}`):", ""]
+        L += mixed_lines(s)
     L += ["", f"Every paired, equivalence and unpaired test, the means per view and the probe "
           f"marks: `{details}`.", ""]
     fitted = report_lines(fit, simulated=True)
@@ -450,7 +466,42 @@ def headline(runs: dict[str, dict[str, Any]], view: str) -> list[str]:
              for m in r["summary"].belief_models
              if base_rate_flag(r["summary"].informative or r["summary"], m, view)]
     L.append("- Not above `base-rate`: " + (", ".join(below) if below else "none") + ".")
-    return L + [""]
+    return L + [""] + reading_actions(strict, view)
+
+
+def reading_actions(runs: dict[str, dict[str, Any]], view: str, model: str = "btom",
+                    prior: str = "lp") -> list[str]:
+    """What reading the participant's moves adds: per run, ``model`` against its
+    perspective-taking ``prior`` on informative probes at ``view`` (paired difference, Holm p,
+    TOST), beside how long the participants acted on a false belief, the only ticks whose
+    moves can tell a false belief from a true one."""
+    out = []
+    for r in runs.values():
+        inf = r["summary"].informative or r["summary"]
+        t = next((t for v, t in inf.paired_model_tests if v == view and {t.a, t.b} ==
+                  {model, prior}), None)
+        if t is None:
+            continue
+        d = t.diff if (t.a, t.b) == (prior, model) else -t.diff  # model - prior
+        lo, hi = sorted((t.lo, t.hi) if (t.a, t.b) == (prior, model) else (-t.hi, -t.lo))
+        verdict = ("the same score for every participant" if t.degenerate else
+                   ("higher" if d > 0 else "lower") if t.significant else
+                   f"equivalent within +/-{EQUIVALENCE_MARGIN:.2f} (TOST Holm p "
+                   f"{_p_eq(t.p_tost_holm)})" if t.equivalent else
+                   "neither shown different nor shown equivalent")
+        play = r.get("play") or {}
+        acted = (f"; participants acted on a false belief for "
+                 f"{play['false_belief_ticks']:.1f} of {play['planned_ticks']:.0f} planned "
+                 "ticks per round" if play.get("planned_ticks") else "")
+        out.append(f"- `{r['population']}`: `{model}` - `{prior}` = {d:+.3f} [95% CI "
+                   f"{lo:+.3f}, {hi:+.3f}], Holm p {_p_eq(t.p_t_holm)}: **{verdict}**{acted}.")
+    if not out:
+        return []
+    return [f"Reading actions (`{model}`, whose prior is `{prior}`, against `{prior}`) on "
+            f"informative probes under `strict` at {view}: moves can only reveal a belief "
+            "that differs from what the participant saw when the participant acts on it, so "
+            f"`{model}` can gain only as much as the participants' false-belief play allows:",
+            "", *out, ""]
 
 
 def write_doc(doc: Path, runs: dict[str, dict[str, Any]], command: str, wall_s: float,
@@ -581,7 +632,8 @@ def main(argv: Sequence[str] | None = None) -> int:
                        "figure": os.path.relpath(fig, args.doc.parent),
                        "details": os.path.relpath(details, args.doc.parent) + "/",
                        "seconds": seconds, "simulated_s": simulated_s,
-                       "population": population, "observation": obs}
+                       "population": population, "observation": obs,
+                       "play": play_summary(folder)}
     doc = write_doc(args.doc, runs, command, time.perf_counter() - start, (load_start, _load()),
                     views, args.quick)
     print(f"wrote {doc}", file=sys.stderr)

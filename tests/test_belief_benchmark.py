@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import csv
 import importlib.util
 import json
 import re
@@ -90,9 +91,15 @@ def test_quick_run_writes_the_document_for_every_population(tmp_path):
     head = text[text.index("## Headline"):text.index("## Population")]
     # per population under strict at V3: every model, the base rate and the ceiling
     assert "**informative probes** under `strict` at V3" in head
-    for name in ("`paper-lp`", "`lp`", "`bayes`", "`base-rate`", "`ceiling`", "`random`"):
+    for name in ("`paper-lp`", "`lp`", "`bayes`", "`btom`", "`base-rate`", "`ceiling`",
+                 "`random`"):
         assert re.search(rf"^\| {re.escape(name)} \| \d\.\d{{3}} \[", head, re.M), name
     assert "Holds in every population" in head and "Not above `base-rate`" in head
+    # btom against its prior lp, per strict population, with the false-belief play beside it
+    reading = head[head.index("Reading actions (`btom`"):]
+    assert len(re.findall(r"^- `[a-z-]+`: `btom` - `lp` = [+-]\d\.\d{3} \[95% CI", reading,
+                          re.M)) == 3
+    assert "acted on a false belief for" in reading
     strict = text[text.index("## Population `lp-noisy`, observation model `strict`"):]
     assert "simulated by this package" in strict and "playing under observation model `strict`" \
         in strict
@@ -100,5 +107,12 @@ def test_quick_run_writes_the_document_for_every_population(tmp_path):
     assert "lp-memory-fit" in strict and "3-fold by participant" in strict
     fit = json.loads((tmp_path / "docs" / "bench" / "lp-noisy-strict" / "fit.json").read_text())
     assert sorted(p for f in fit["folds"] for p in f["held_out"]) == ["P1", "P2", "P3"]
+    # the mixed model is fitted over every view, O9 (narrowing 0) to V3 (narrowing 1)
+    assert "Answer-level mixed model over every view" in strict
+    with open(tmp_path / "docs" / "bench" / "lp-noisy-strict" / "mixed_model.csv") as f:
+        mixed = list(csv.DictReader(f))
+    assert {(r["view_a"], r["view_b"]) for r in mixed} == {("O9", "V3")}
+    # no "no drop" claim without its equivalence test
+    assert "no drop" not in text and "(TOST, Holm p < 0.05)" in strict
     # rows: one per robot view of the quick run, a column per tracker
     assert re.search(r"^\| V3 \| \d\.\d{3} \[", text, re.M)

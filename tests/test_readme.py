@@ -135,3 +135,6 @@ def test_study_config_example_loads(tmp_path):
     path.write_text(text, encoding="utf-8")
     config = load_config(path)
     assert config.sagat_interval_s == 30 and config.stages[0].kitchen == "RSMM1"
+    assist = config.stages_for("tell-only")[1]
+    assert (assist.robot, assist.robot_telling, assist.robot_helping) == (
+        "astar-assist", True, False)

@@ -159,3 +159,37 @@ def test_mixed_model_effect_is_the_mean_difference_on_a_balanced_design():
     assert fit.verdict() == "lower" and fit.effect < -0.05
     assert {t[0] for t in fit.terms} >= {"Intercept", "reduced"}
     assert mixed_view_model(answers[:10], "O9", "V3") is None  # one participant
+
+
+def test_view_narrowing_is_zero_at_the_reference_and_one_at_the_narrowest_view():
+    from overcooked_po.evaluation.stats import view_area, view_narrowing
+
+    # O9, D4 and V3 cover 253, 29 and 10 cells of open floor (counted by View.covers)
+    assert [view_area(v, 10) for v in ("O9", "D4", "V3")] == [253, 29, 10]
+    scale = view_narrowing(["O9", "D4", "V3"], "O9")
+    assert scale["O9"] == 0.0 and scale["V3"] == 1.0
+    assert scale["D4"] == pytest.approx((253 - 29) / (253 - 10))
+    assert view_narrowing(["O9"], "O9") == {}  # nothing narrower: no slope to fit
+    assert view_narrowing(["full", "O9"], "full")["O9"] == 1.0
+
+
+def test_mixed_model_uses_every_view_and_recovers_a_linear_slope():
+    """Three views at narrowing 0, 0.5 and 1 on a balanced design: the fixed slope equals the
+    least-squares slope of score on narrowing over all answers (layouts and questions are
+    balanced, so orthogonal to it), which no fit on two views could know."""
+    from overcooked_po.evaluation.stats import mixed_view_model
+
+    rng = np.random.default_rng(1)
+    answers = []
+    for i in range(10):
+        person, slope = rng.normal(0, 0.1), rng.normal(0, 0.03)
+        for layout in ("RSMM3", "RSMM4"):
+            for reduced in (0.0, 0.5, 1.0):
+                for _ in range(4):
+                    score = 0.7 + person + (slope - 0.2) * reduced + rng.normal(0, 0.1)
+                    answers.append((f"P{i}", layout, "pot_status", reduced, score))
+    fit = mixed_view_model(answers, "O9", "V3")
+    x = np.array([a[3] for a in answers])
+    y = np.array([a[4] for a in answers])
+    assert fit.effect == pytest.approx(np.polyfit(x, y, 1)[0], abs=1e-6)
+    assert fit.n_answers == len(answers) and fit.verdict() == "lower"

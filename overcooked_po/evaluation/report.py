@@ -784,10 +784,10 @@ def mixed_lines(s: Summary) -> list[str]:
     out = []
     for m, f in s.mixed.items():
         if f is None:
-            out.append(f"- `{m}`: not fitted (the same score at both views for every "
+            out.append(f"- `{m}`: not fitted (the same score at every view for every "
                        "participant, or too few data).")
             continue
-        out.append(f"- `{m}`, {f.b} against {f.a}: {f.effect:+.3f} [{f.lo:+.3f}, {f.hi:+.3f}] "
+        out.append(f"- `{m}`, {f.a} to {f.b}: {f.effect:+.3f} [{f.lo:+.3f}, {f.hi:+.3f}] "
                    f"(p = {_p(f.p)}, {f.n_answers} answers of {f.n_participants} "
                    f"participants{'' if f.converged else ', did not converge'}): "
                    f"**{f.verdict()}** (equivalence margin +/-{EQUIVALENCE_MARGIN:.2f}).")
@@ -891,9 +891,11 @@ def write_report(s: Summary, out: str | Path, figures: Sequence[Path], *,
                     [[label, t.b, *_paired_cells(t)] for label, t in s.paired_view_tests])
         L.append("")
     if s.mixed:
-        L += ["Answer-level linear mixed model (statsmodels `MixedLM`: score ~ reduced view + "
-              "layout + question category, random intercept and view slope per participant; "
-              f"estimates in `{MIXED_CSV}`), the last view against {ref}; **lower** / "
+        L += ["Answer-level linear mixed model over every view (statsmodels `MixedLM`: score "
+              "~ view narrowing + layout + question, random intercept and narrowing slope per "
+              "participant; narrowing is 0 at the reference view and 1 at the narrowest, "
+              "linear in the cells of open floor lost between; estimates in "
+              f"`{MIXED_CSV}`), the modelled change from {ref} to the narrowest view; **lower** / "
               "**higher** when the 95 % interval excludes 0, **equivalent** when it lies "
               "inside the margin, else **inconclusive**:", ""]
         L += mixed_lines(s) + [""]

@@ -27,6 +27,7 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from ..sa import QUESTIONS
+from ..visibility import View
 from .controls import CONTROL_TRACKER, is_control
 from .sweep import COLUMNS
 
@@ -411,25 +412,28 @@ def summarize(rows: Sequence[Sequence[Any]], seed: int = 0) -> Summary:
     _tests(summary)
     _paired_tests(summary)
     if reference is not None and len(views) > 1:
-        last = views[-1]
+        scale = view_narrowing(views, reference)
         for m in summary.belief_models:
-            same = [t for label, t in summary.paired_view_tests
-                    if label == f"model {m} vs participant" and t.b == last and t.degenerate]
-            if same:  # every participant scores the same at both views: nothing to fit
-                summary.mixed[m] = None
+            tests = [t for label, t in summary.paired_view_tests
+                     if label == f"model {m} vs participant"]
+            if tests and all(t.degenerate for t in tests):
+                summary.mixed[m] = None  # every participant scores the same at every view
                 continue
-            answers = [(r[P], r[L], r[Q], 0.0 if r[VIEW] == reference else 1.0, float(r[SCORE]))
+            answers = [(r[P], r[L], r[Q], scale[r[VIEW]], float(r[SCORE]))
                        for r in rows if r[CMP] == "model_vs_participant" and r[MODEL] == m
-                       and r[VIEW] in (reference, last)]
-            summary.mixed[m] = mixed_view_model(answers, reference, last)
+                       and r[VIEW] in scale]
+            summary.mixed[m] = mixed_view_model(answers, reference,
+                                                max(scale, key=scale.__getitem__))
     return summary
 
 
 class MixedResult(NamedTuple):
-    """An answer-level linear mixed model of the score (statsmodels ``MixedLM``, REML):
-    ``score ~ reduced + C(layout) + C(question)`` with a random intercept and a random
-    ``reduced`` slope per participant, ``reduced`` 1 at view ``b`` and 0 at view ``a``.
-    ``effect`` is the fixed effect of ``reduced`` (score units) with its standard error, 95 %
+    """An answer-level linear mixed model of the score over every view (statsmodels
+    ``MixedLM``, REML): ``score ~ reduced + C(layout) + C(question)`` with a random intercept
+    and a random ``reduced`` slope per participant. ``reduced`` is a view's narrowing
+    (:func:`view_narrowing`): 0 at the reference view ``a``, 1 at the narrowest view ``b``,
+    linear in the cells lost between. ``effect`` is the fixed effect of ``reduced``, the
+    modelled change in score from ``a`` to ``b`` (score units), with its standard error, 95 %
     Wald interval ``lo``..``hi`` and p; ``terms`` every fixed effect as ``(name, estimate,
     se, lo, hi, p)``; ``n_answers`` and ``n_participants`` the data; ``converged``."""
 
@@ -457,11 +461,37 @@ class MixedResult(NamedTuple):
         return "inconclusive"
 
 
+def view_area(view: str, window: int) -> int:
+    """Cells a view covers on open floor (no walls) around an agent facing north, within
+    ``window`` cells of it in each direction; ``full`` covers the whole window."""
+    v = View.parse(view)
+    if v.kind == "full":
+        return (2 * window + 1) ** 2
+    span = range(-window, window + 1)
+    return sum(v.covers(dx, dy, (0, -1)) for dx in span for dy in span)
+
+
+def view_narrowing(views: Sequence[str], reference: str) -> dict[str, float]:
+    """Each view's narrowing, the mixed model's ``reduced``: the cells it loses against
+    ``reference`` on open floor (:func:`view_area`) over those the narrowest view loses, so
+    0 at the reference, 1 at the narrowest view; views no narrower than the reference are
+    left out. Empty when no view is narrower."""
+    radii = [View.parse(v).radius or 0 for v in (*views, reference)]
+    window = max(radii) + 1
+    area = {v: view_area(v, window) for v in dict.fromkeys((reference, *views))}
+    lost = {v: area[reference] - a for v, a in area.items() if a <= area[reference]}
+    most = max(lost.values())
+    if most <= 0:
+        return {}
+    return {v: d / most for v, d in lost.items()}
+
+
 def mixed_view_model(answers: Sequence[tuple[str, str, str, float, float]], a: str, b: str
                      ) -> MixedResult | None:
     """Fit :class:`MixedResult` to ``(participant, layout, question, reduced, score)``
-    answers; None with fewer than 3 participants, no answer at one of the views, or a fit
-    that fails."""
+    answers (``reduced`` from :func:`view_narrowing`); ``a`` and ``b`` name the views at
+    ``reduced`` 0 and 1. None with fewer than 3 participants, a single value of ``reduced``,
+    or a fit that fails."""
     import pandas as pd
     import statsmodels.formula.api as smf
 

@@ -10,7 +10,9 @@ second), and a ``[[stages]]`` table per round with ``name``, ``kitchen``, ``seco
 :class:`ConfigError` naming the file, the key and what would be valid. ``robot =
 "astar-assist"`` plays the robot that corrects the participant's false beliefs
 (:mod:`agents.assist`): it speaks in a bubble by the robot for a few seconds, and each message
-is recorded in the episode file with its tick.
+is recorded in the episode file with its tick. Its means are set per stage (or condition) by
+``robot_telling`` and ``robot_helping`` (true or false) and ``robot_messages_per_min`` (its
+message budget), keys that only an ``astar-assist`` stage takes.
 """
 
 from __future__ import annotations
@@ -60,6 +62,9 @@ class StageConfig:
     robot_view: str = "O9"
     robot_act_every: int = 5
     sagat_display: str = "blank"
+    robot_telling: bool = True
+    robot_helping: bool = True
+    robot_messages_per_min: float = 4.0
 
     def public(self) -> dict[str, Any]:
         """What the client is told about the stage."""
@@ -187,11 +192,17 @@ _STAGE_REQUIRED = ("name", "kitchen", "seconds")
 _STAGE = {
     "name": str, "kitchen": str, "seconds": float, "questions": bool, "graded": bool,
     "participant_view": str, "robot": str, "robot_view": str, "robot_act_every": int,
-    "sagat_display": str,
+    "sagat_display": str, "robot_telling": bool, "robot_helping": bool,
+    "robot_messages_per_min": float,
 }
+#: The settings of the robot ``astar-assist`` (:class:`agents.assist.AStarAssist`), by stage
+#: key: telling, helping, its message budget.
+ASSIST_SETTINGS = ("robot_telling", "robot_helping", "robot_messages_per_min")
+#: The most messages per minute a stage may allow.
+MAX_MESSAGES_PER_MIN = 600
 #: Stage settings a condition may change.
 _CONDITION_SETTINGS = ("participant_view", "robot", "robot_view", "robot_act_every",
-                       "sagat_display", "questions")
+                       "sagat_display", "questions", *ASSIST_SETTINGS)
 
 
 def paper_config() -> StudyConfig:
@@ -234,6 +245,20 @@ def _value(where: str, key: str, v: Any, t: type) -> Any:
 def _range(where: str, key: str, v: float, lo: float, hi: float, what: str) -> None:
     if not lo <= v <= hi:
         raise ConfigError(f"{where}: key {key!r} = {v!r} must be {what} ({lo:g} to {hi:g})")
+
+
+def _check_assist(where: str, settings: dict[str, Any], robots: set[str]) -> None:
+    """The ``astar-assist`` keys of a stage or condition: refused unless one of the ``robots``
+    they would reach is ``astar-assist`` (a condition's reach every stage; they apply to its
+    ``astar-assist`` stages only)."""
+    given = [k for k in ASSIST_SETTINGS if k in settings]
+    if given and "astar-assist" not in robots:
+        raise ConfigError(f"{where}: key {given[0]!r} applies only to robot = "
+                          f"\"astar-assist\", not {', '.join(map(repr, sorted(robots)))}; set "
+                          "robot = \"astar-assist\" with it or remove it")
+    if "robot_messages_per_min" in settings:
+        _range(where, "robot_messages_per_min", settings["robot_messages_per_min"], 0,
+               MAX_MESSAGES_PER_MIN, "messages per minute")
 
 
 def parse_config(data: dict[str, Any], source: str = "<config>") -> StudyConfig:
@@ -326,6 +351,7 @@ def parse_config(data: dict[str, Any], source: str = "<config>") -> StudyConfig:
                                   f"policy; known: {', '.join(known_policies)}")
             if "robot_act_every" in s:
                 _range(where, "robot_act_every", s["robot_act_every"], 1, 1000, "ticks")
+            _check_assist(where, s, {s.get("robot", "astar")})
             s.setdefault("sagat_display", top.get("sagat_display", "blank"))
             if s["sagat_display"] not in SAGAT_DISPLAYS:
                 raise ConfigError(f"{where}: key 'sagat_display' = {s['sagat_display']!r} must "
@@ -394,6 +420,8 @@ def _conditions(source: str, raw: Any, stages: tuple[StageConfig, ...], known_la
                               f"registered policy; known: {', '.join(sorted(known_policies))}")
         if "robot_act_every" in settings:
             _range(where, "robot_act_every", settings["robot_act_every"], 1, 1000, "ticks")
+        _check_assist(where, settings, {settings["robot"]} if "robot" in settings
+                      else {s.robot for s in stages})
         if settings.get("sagat_display", "blank") not in SAGAT_DISPLAYS:
             raise ConfigError(f"{where}: key 'sagat_display' = {settings['sagat_display']!r} "
                               f"must be one of {', '.join(map(repr, SAGAT_DISPLAYS))}")

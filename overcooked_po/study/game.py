@@ -50,6 +50,13 @@ def round_seeds(seed: int) -> tuple[int, int, int]:
     return tuple(int(s.generate_state(1)[0]) for s in np.random.SeedSequence(seed).spawn(3))
 
 
+def assist_options(stage: StageConfig) -> dict[str, Any]:
+    """The keyword settings of the robot ``astar-assist`` a stage asks for: telling, helping
+    and its message budget (messages per minute)."""
+    return {"telling": stage.robot_telling, "helping": stage.robot_helping,
+            "budget_per_min": stage.robot_messages_per_min}
+
+
 def stage_layout(config: StudyConfig, stage: StageConfig):
     """The stage's kitchen, its horizon set to the stage's seconds of play."""
     hz = config.tick_hz
@@ -87,7 +94,8 @@ class GameRound:
             self._encoder = None
         elif stage.robot == "astar-assist":  # the A* robot that tells and helps
             self.robot = make_policy("astar-assist", act_every=stage.robot_act_every,
-                                     plan_on="belief", view=stage.robot_view, seed=robot_seed)
+                                     plan_on="belief", view=stage.robot_view, seed=robot_seed,
+                                     **assist_options(stage))
             robot_meta = {"name": "astar-assist", "act_every": stage.robot_act_every,
                           "plan_on": "belief", "telling": self.robot.telling,
                           "helping": self.robot.helping,
@@ -380,7 +388,8 @@ def warm_up(config: StudyConfig) -> None:
             robot.act(None, {"layout": layout, "state": state, "agent_index": 0,
                              "events": []})
         elif stage.robot == "astar-assist":
-            robot = make_policy("astar-assist", view=stage.robot_view, seed=0)
+            robot = make_policy("astar-assist", view=stage.robot_view, seed=0,
+                                **assist_options(stage))
             robot.act(None, {"layout": layout, "state": state, "agent_index": 0, "events": [],
                              "symbolic": observe(layout, state, 0, stage.robot_view)})
         else:
