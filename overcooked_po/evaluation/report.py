@@ -1057,7 +1057,8 @@ def tmm_hai_section(s: Summary, out: str | Path, population: str | None = None) 
 def _tmm_hai_figure(s: Summary, out: str | Path, fixes: Sequence[str], others: Sequence[str],
                     population: str | None) -> None:
     """``tmm_hai_views.png``: model agreement (the option score) of the study software, each
-    defect fixed alone and the LP models by robot view, with 95 % intervals."""
+    defect fixed alone and the LP models by robot view, with 95 % intervals, over the
+    ``base-rate`` and ``ceiling`` controls as bands."""
     plt = _plt()
     views, x = view_positions(s.views)
     study = [s.model_stat(v, STUDY_MODEL).mean for v in views]
@@ -1077,6 +1078,13 @@ def _tmm_hai_figure(s: Summary, out: str | Path, fixes: Sequence[str], others: S
             handle = _draw_intervals(ax, x, views, values, colour,
                                      0.08 * (k - (len(series) - 1) / 2))
             handle.set_label(label)
+        for name, colour in BANDS.items():  # the controls use no view: one level each
+            st = s.model_stat(s.reference, name) if name in s.models else None
+            if st is None or math.isnan(st.mean):
+                continue
+            ax.axhspan(st.lo, st.hi, color=colour, alpha=0.18, lw=0, zorder=0,
+                       label=f"{name} (control): mean and 95 % CI")
+            ax.axhline(st.mean, color=colour, lw=0.8, ls="--", zorder=0)
         ax.set_xticks(x, views)
         ax.set_ylim(0, 1)
         ax.set_ylabel("model agreement (option score)")

@@ -357,13 +357,23 @@ def make(
     obs_type: str = "grid",
     horizon: int | None = None,
     num_pots: int = 2,
-) -> JaxEnv:
+    belief: bool = False,
+) -> Any:
     """The game of ``layout`` (a built-in name, a generated kitchen's spec such as
     ``"random:seed=3"``, a kitchen file or a ``Layout``) as pure JAX functions.
 
     ``views``: a dict ``agent_<k>`` -> view, one view for all, or None for ``"D4"``;
     ``observation``: the observation model (``"paper"``, ``"strict"``, ``"paper+los"``, ...);
     ``obs_type``: ``"grid"`` or ``"features"``; ``horizon``: ticks per episode (default the
-    layout's); ``num_pots``: pots in a feature vector. See :class:`JaxEnv`.
+    layout's); ``num_pots``: pots in a feature vector; ``belief``: grid observations with
+    each agent's belief channels (:class:`~overcooked_po.jax.memory.MemoryEnv`). See
+    :class:`JaxEnv`.
     """
-    return JaxEnv(layout, views, observation, obs_type, horizon, num_pots)
+    if not isinstance(belief, bool):
+        raise ObservationError(f"belief={belief!r} is invalid: expected True or False")
+    env = JaxEnv(layout, views, observation, obs_type, horizon, num_pots)
+    if belief:
+        from .memory import MemoryEnv
+
+        return MemoryEnv(env)
+    return env
