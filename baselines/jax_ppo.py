@@ -16,6 +16,8 @@ shaped reward times a factor annealed linearly from 1 to 0 over ``--shaping-step
   full view shows it) and the agent's index.
 - ``--policy ff``: a two-layer tanh MLP; ``--policy gru``: a GRU (memory across ticks, reset
   when an episode ends) between an MLP encoder and the heads.
+- ``--belief true`` (grid observations): each agent's observation carries its belief channels,
+  what it last saw of every cell (:class:`overcooked_po.jax.MemoryEnv`).
 
 Writes into ``--out``: ``config.json``, ``curve.csv`` (per update: env steps, mean sparse
 return of the episodes that ended, mean episode length, shaping factor, losses, wall seconds),
@@ -63,6 +65,7 @@ class Config:
     view: str = "full"
     observation: str = "paper"
     obs_type: str = "features"
+    belief: bool = False
     horizon: int | None = None
     algo: str = "ippo"
     policy: str = "ff"
@@ -102,6 +105,11 @@ class Config:
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
                 raise OvercookedPOError(f"{name} {v!r} must be a finite number > 0")
+        if not isinstance(self.belief, bool):
+            raise OvercookedPOError(f"belief {self.belief!r} must be true or false")
+        if self.belief and self.obs_type != "grid":
+            raise OvercookedPOError(f"belief channels need obs_type 'grid', got "
+                                    f"{self.obs_type!r}")
         if self.shaping_steps < 0:
             raise OvercookedPOError(f"shaping_steps {self.shaping_steps!r} must be >= 0")
 
@@ -118,7 +126,7 @@ def make_env(cfg: Config) -> JaxEnv:
     if cfg.old_dynamics:
         layout = load_layout(cfg.layout, old_dynamics=True)
     return make(layout, views=cfg.view, observation=cfg.observation,
-                obs_type=cfg.obs_type, horizon=cfg.horizon)
+                obs_type=cfg.obs_type, horizon=cfg.horizon, belief=cfg.belief)
 
 
 # -- networks -------------------------------------------------------------------------------------
@@ -466,6 +474,9 @@ def evaluate_with_partner(trainer: Trainer, params: Any, partner: Any, episodes:
     from overcooked_po.vector.features import featurize_batch
 
     env, cfg = trainer.env, trainer.cfg
+    if cfg.belief:
+        raise OvercookedPOError("a policy trained with belief channels plays on the JAX env "
+                                "only (evaluate); the numpy engine's observations have none")
     engine = VectorEngine(env.layout, episodes, env.horizon,
                           {f"agent_{i}": v for i, v in enumerate(env.views)}, env.observation)
     other = 1 - seat
@@ -516,8 +527,10 @@ def train(cfg: Config, out: Path | None = None, log_every: int = 10,
     seeds = [cfg.seed] if seeds is None else [int(x) for x in seeds]
     if not seeds:
         raise OvercookedPOError("seeds must name at least one seed")
+    if cfg.policy == "gru" and len(seeds) > 1:
+        return _train_one_by_one(cfg, out, log_every, progress, seeds)
     trainer = Trainer(cfg)
-    runner = jax.vmap(trainer.init)(jnp.asarray(seeds))
+    runner = jax.jit(jax.vmap(trainer.init))(jnp.asarray(seeds))  # compiled: no eager ops
     update = jax.jit(jax.vmap(trainer._update))
     rows: list[list[dict]] = [[] for _ in seeds]
     t0, c0 = time.perf_counter(), time.process_time()
@@ -583,6 +596,24 @@ def train(cfg: Config, out: Path | None = None, log_every: int = 10,
     return summary
 
 
+def _train_one_by_one(cfg: Config, out: Path | None, log_every: int, progress: bool,
+                      seeds: list[int]) -> dict:
+    """:func:`train` of a recurrent policy for several seeds, one seed after another (the
+    GRU's update vmapped over seeds stalls XLA's CPU runtime), with the same files and
+    summary as a vmapped run."""
+    runs = [train(dataclasses.replace(cfg, seed=seed), None if out is None else
+                  Path(out) / f"s{seed}", log_every, progress) for seed in seeds]
+    seconds = sum(r["seconds"] for r in runs)
+    return {"steps": sum(r["steps"] for r in runs), "seeds": seeds,
+            "seconds": round(seconds, 2),
+            "steps_per_second": round(float(np.mean([r["steps_per_second"] for r in runs])), 1),
+            "steps_per_cpu_second": round(float(np.mean([r["steps_per_cpu_second"]
+                                                         for r in runs])), 1),
+            "load_average": runs[-1]["load_average"],
+            "final_return": [r["final_return"] for r in runs], "devices": runs[0]["devices"],
+            "curve": [r["curve"] for r in runs]}
+
+
 def plot_curve(rows: list[dict], path: Path, title: str) -> None:
     """The learning curve (sparse return per episode against env steps) as a PNG."""
     import matplotlib
@@ -608,6 +639,15 @@ def plot_curve(rows: list[dict], path: Path, title: str) -> None:
     plt.close(fig)
 
 
+def _boolean(text: str) -> bool:
+    """``true``/``false`` (also ``1``/``0``, ``yes``/``no``) on the command line."""
+    value = {"true": True, "1": True, "yes": True, "false": False, "0": False, "no": False}.get(
+        text.lower())
+    if value is None:
+        raise argparse.ArgumentTypeError(f"{text!r} is not true or false")
+    return value
+
+
 def _parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="python -m baselines.jax_ppo", description=__doc__.split(
         "\n")[0])
@@ -616,7 +656,7 @@ def _parser() -> argparse.ArgumentParser:
         flag = "--" + f.name.replace("_", "-")
         v = getattr(defaults, f.name)
         if isinstance(v, bool):
-            ap.add_argument(flag, type=lambda s: s.lower() in ("1", "true", "yes"), default=v)
+            ap.add_argument(flag, type=_boolean, default=v, metavar="{true,false}")
         elif f.name in ("steps", "shaping_steps"):
             ap.add_argument(flag, type=lambda s: int(float(s)), default=v)
         elif f.name == "horizon":

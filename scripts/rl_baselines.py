@@ -37,7 +37,11 @@ from overcooked_po.layouts import CLASSIC  # noqa: E402
 PO_VIEWS = ("full", "D6", "D4", "V3")
 PO_MODELS = ("paper", "strict")
 PO_LAYOUT = "cramped_room"
-POLICY_NAMES = {"ff": "feed-forward", "gru": "GRU"}
+POLICY_NAMES = {"ff": "feed-forward", "gru": "GRU", "ff-belief": "feed-forward + belief"}
+#: The classic table's budget by default: env steps per seed and the seeds.
+STEPS, SEEDS = 1_000_000, [0, 1, 2, 3, 4]
+#: The partial-observability table's.
+PO_STEPS, PO_SEEDS = 500_000, [0, 1, 2]
 PARTNERS = ("batched-greedy", "random", "stay", "bc-human")
 FIGURES = Path("docs/rl_baselines")
 
@@ -144,7 +148,8 @@ def partial_observability(args, seeds: list[int]) -> dict:
         for model in args.models:
             for policy in args.policies:
                 cfg = Config(layout=PO_LAYOUT, old_dynamics=True, obs_type="grid", view=view,
-                             observation=model, policy=policy, steps=args.po_steps,
+                             observation=model, policy=policy.removesuffix("-belief"),
+                             belief=policy.endswith("-belief"), steps=args.po_steps,
                              num_envs=args.num_envs, num_steps=args.num_steps,
                              shaping_steps=args.shaping_steps or args.po_steps)
                 folder = args.runs / f"po_{view}_{model}_{policy}"
@@ -211,12 +216,12 @@ def _figures(cls: dict, po: dict, seeds: list[int]) -> list[str]:
                     if (view, model, policy) not in po:
                         continue
                     m, h = _ci(po[view, model, policy]["self_play"])
-                    ax.bar(x + 0.4 * k, m, 0.38, yerr=h, color=("C0", "C1")[k],
+                    ax.bar(x + 0.28 * k, m, 0.26, yerr=h, color=f"C{k}",
                            label=None if policy in labelled else POLICY_NAMES[policy])
                     labelled.add(policy)
                 labels.append(f"{view}\n{model}")
                 x += 1
-        shift = 0.2 * (len({key[2] for key in po}) - 1)
+        shift = 0.14 * (len({key[2] for key in po}) - 1)
         ax.set_xticks(np.arange(len(labels)) + shift, labels, fontsize=8)
         ax.set_ylabel("sparse return per episode")
         ax.set_title(f"Partial observability on {PO_LAYOUT} (self-play, 95% CI over seeds)",
@@ -227,6 +232,41 @@ def _figures(cls: dict, po: dict, seeds: list[int]) -> list[str]:
         plt.close(fig)
         names.append("po.png")
     return names
+
+
+def po_tests(po: dict) -> list[str]:
+    """Sentences on the partial-observability table: each reduced view against ``full`` (per
+    model and policy) and each policy against feed-forward (per view and model), Welch's
+    t-test over the seeds' returns, Holm-corrected within each of the two families."""
+    from scipy.stats import ttest_ind
+    from statsmodels.stats.multitest import multipletests
+
+    def family(pairs: list[tuple[str, list[float], list[float]]]) -> list[str]:
+        tested = [(name, a, b, ttest_ind(b, a, equal_var=False).pvalue) for name, a, b in pairs
+                  if len(a) > 1 and len(b) > 1 and np.std(a) + np.std(b) > 0]
+        if not tested:
+            return []
+        holm = multipletests([t[3] for t in tested], method="holm")[1]
+        return [f"{name} ({np.mean(b) - np.mean(a):+.1f}, Holm p = {q:.3f})"
+                for (name, a, b, _), q in zip(tested, holm, strict=True) if q < 0.05]
+
+    views = [v for v in PO_VIEWS if v != "full"]
+    by_view = [(f"{v} vs full, {m}, {POLICY_NAMES[p]}", po["full", m, p]["self_play"],
+                po[v, m, p]["self_play"]) for m in PO_MODELS for p in POLICY_NAMES
+               for v in views if ("full", m, p) in po and (v, m, p) in po]
+    by_policy = [(f"{POLICY_NAMES[p]} vs feed-forward, {v} {m}", po[v, m, "ff"]["self_play"],
+                  po[v, m, p]["self_play"]) for v in PO_VIEWS for m in PO_MODELS
+                 for p in POLICY_NAMES if p != "ff" and (v, m, "ff") in po and (v, m, p) in po]
+    seeds = {len(r["self_play"]) for r in po.values()}
+    out = []
+    for what, pairs in (("views", by_view), ("policies", by_policy)):
+        sig = family(pairs)
+        out.append(f"- {what.capitalize()} compared ({len(pairs)} comparisons, Welch's t over "
+                   f"{'/'.join(map(str, sorted(seeds)))} seeds, Holm): "
+                   + ("; ".join(sig) if sig else "none differs significantly") + ".")
+    out.append("- A comparison that does not differ is not shown to be equal: with this few "
+               "seeds only large effects could be found, and no equivalence is claimed.")
+    return out
 
 
 def _missing(po: dict) -> str:
@@ -336,10 +376,12 @@ def write(args, cls: dict, po: dict, seeds: list[int], po_seeds: list[int]) -> s
             "",
             "IPPO self-play with grid observations through each view, under the `paper` "
             "model (every agent and what it holds always seen, loose objects and pot contents "
-            "only in view) and the `strict` one (the partner too only in view), feed-forward "
-            "against a GRU policy. Each cell: the sparse return per training episode over "
-            "each seed's last 5 updates (self-play, sampling, under the view it trained "
-            "with), mean ± 95% t-interval over seeds.",
+            "only in view) and the `strict` one (the partner too only in view): a feed-forward "
+            "policy, a GRU policy (memory it learns), and a feed-forward policy given belief "
+            "channels (each agent's last-seen contents of every cell beside its observation, "
+            "`overcooked_po.jax.MemoryEnv`). Each cell: the sparse return per training "
+            "episode over each seed's last 5 updates (self-play, sampling, under the view it "
+            "trained with), mean ± 95% t-interval over seeds.",
             "",
             "| view | model | " + " | ".join(POLICY_NAMES[p] for p in policies) + " |",
             "|---|---|" + "---|" * len(policies),
@@ -357,16 +399,12 @@ def write(args, cls: dict, po: dict, seeds: list[int], po_seeds: list[int]) -> s
                "come from separate runs that see identical observations and end identical: a "
                "check of the setup, not a finding.", ""]
               if all(("full", m, "ff") in po for m in PO_MODELS) else []),
-            f"With {len(po_seeds)} seeds at this budget the intervals overlap everywhere: "
-            "the table shows the pipeline working, not an effect of the views (a difference "
-            "or its absence needs more seeds and steps; an equivalence claim would need an "
-            "equivalence test).",
+            *po_tests(po),
             "",
             "![partial observability](rl_baselines/po.png)",
             "",
             f"Not done at this budget: counter_circuit and the study kitchens (where views bite "
-            f"most, but nothing learns to cook there in {args.po_steps:,.0f} steps), and the "
-            "belief-channel inputs (the tracker's belief as extra channels)."
+            f"most, but nothing learns to cook there in {args.po_steps:,.0f} steps)."
             + _missing(po),
             "",
         ]
@@ -376,10 +414,10 @@ def write(args, cls: dict, po: dict, seeds: list[int], po_seeds: list[int]) -> s
 def main(argv: list[str] | None = None) -> int:
     """Train what is missing, evaluate, write the page and its figures."""
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--steps", type=lambda s: int(float(s)), default=300_000)
-    ap.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
-    ap.add_argument("--po-steps", type=lambda s: int(float(s)), default=100_000)
-    ap.add_argument("--po-seeds", type=int, nargs="+", default=[0, 1])
+    ap.add_argument("--steps", type=lambda s: int(float(s)), default=STEPS)
+    ap.add_argument("--seeds", type=int, nargs="+", default=SEEDS)
+    ap.add_argument("--po-steps", type=lambda s: int(float(s)), default=PO_STEPS)
+    ap.add_argument("--po-seeds", type=int, nargs="+", default=PO_SEEDS)
     ap.add_argument("--num-envs", type=int, default=32)
     ap.add_argument("--num-steps", type=int, default=128)
     ap.add_argument("--shaping-steps", type=lambda s: int(float(s)), default=None,
@@ -390,8 +428,10 @@ def main(argv: list[str] | None = None) -> int:
                     help="views of the partial-observability table")
     ap.add_argument("--models", nargs="+", choices=PO_MODELS, default=list(PO_MODELS),
                     help="observation models of the partial-observability table")
-    ap.add_argument("--policies", nargs="+", choices=("ff", "gru"), default=["ff", "gru"],
-                    help="policies of the partial-observability table")
+    ap.add_argument("--policies", nargs="+", choices=tuple(POLICY_NAMES),
+                    default=list(POLICY_NAMES),
+                    help="policies of the partial-observability table (ff-belief: "
+                    "feed-forward with the belief channels of overcooked_po.jax.MemoryEnv)")
     ap.add_argument("--only", nargs="+", choices=("classic", "po"), default=["classic", "po"])
     ap.add_argument("--full", action="store_true", help="1e7 steps, 5 seeds, 2.5e6 shaping")
     ap.add_argument("--train-only", action="store_true", help="train what is missing, no page")

@@ -22,6 +22,8 @@ from baselines.jax_ppo import Config, Trainer, load_params, save_params  # noqa:
     (dict(algo="dqn"), "algo 'dqn'"), (dict(policy="lstm"), "policy 'lstm'"),
     (dict(num_envs=0), "num_envs 0"), (dict(num_envs=3, num_minibatches=4), "divide the 6"),
     (dict(lr=float("nan")), "lr nan"), (dict(shaping_steps=-1), "shaping_steps -1"),
+    (dict(belief=True), "belief channels need obs_type 'grid'"),
+    (dict(belief="yes", obs_type="grid"), "belief 'yes' must be true or false"),
 ])
 def test_config_refuses_bad_settings(bad, match):
     with pytest.raises(OvercookedPOError, match=match):
@@ -71,6 +73,32 @@ def test_checkpoint_round_trip_and_refusals(tmp_path):
         load_params(path, params)
 
 
+def test_boolean_flags_refuse_what_is_not_true_or_false(capsys):
+    ap = jax_ppo._parser()
+    assert ap.parse_args(["--belief", "true"]).belief is True
+    assert ap.parse_args(["--belief", "0"]).belief is False
+    with pytest.raises(SystemExit):
+        ap.parse_args(["--belief", "maybe"])
+    assert "'maybe' is not true or false" in capsys.readouterr().err
+
+
+@pytest.mark.slow
+def test_short_training_run_with_belief_channels(tmp_path):
+    """A policy fed its belief channels trains on the JAX env, plays self-play and cross-play
+    there, and is refused by name on the numpy engine, whose observations have none."""
+    cfg = Config(obs_type="grid", view="V3", observation="strict", belief=True,
+                 steps=2 * 8 * 16, num_envs=8, num_steps=16, num_minibatches=2,
+                 update_epochs=1, horizon=20)
+    summary = jax_ppo.train(cfg, tmp_path, progress=False)
+    assert summary["steps"] == 2 * 8 * 16
+    trainer, params = jax_ppo.load_run(tmp_path)
+    assert trainer.env.obs_shape[0] == trainer.env.inner.obs_shape[0] + 10
+    returns = jax_ppo.evaluate(trainer, params, params, episodes=2)
+    assert returns.shape == (2,) and np.isfinite(returns).all()
+    with pytest.raises(OvercookedPOError, match="belief channels plays on the JAX env only"):
+        jax_ppo.evaluate_with_partner(trainer, params, "stay", episodes=1)
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("algo, policy, obs_type, view", [
     ("ippo", "ff", "features", "full"), ("mappo", "gru", "grid", "D4"),
@@ -103,12 +131,15 @@ def test_short_training_run(tmp_path, algo, policy, obs_type, view):
 
 
 @pytest.mark.slow
-def test_seeds_train_together_and_differ(tmp_path):
-    """Two seeds in one vmapped run: one folder each, different weights, the same steps."""
+@pytest.mark.parametrize("policy", ["ff", "gru"])
+def test_seeds_train_together_and_differ(tmp_path, policy):
+    """Two seeds in one run (vmapped; a GRU's one after another): one folder each, different
+    weights, the same steps."""
     cfg = Config(steps=2 * 8 * 16, num_envs=8, num_steps=16, num_minibatches=2,
-                 update_epochs=1, horizon=20)
+                 update_epochs=1, horizon=20, policy=policy)
     summary = jax_ppo.train(cfg, tmp_path, progress=False, seeds=[3, 4])
     assert summary["seeds"] == [3, 4] and summary["steps"] == 2 * 2 * 8 * 16
+    assert len(summary["final_return"]) == 2 and len(summary["curve"]) == 2
     (_, a), (_, b) = (jax_ppo.load_run(tmp_path / f"s{s}") for s in (3, 4))
     wa = np.asarray(a["actor"]["params"]["Dense_0"]["kernel"])
     wb = np.asarray(b["actor"]["params"]["Dense_0"]["kernel"])

@@ -1,0 +1,42 @@
+"""scripts/rl_baselines.py: the partial-observability table's comparisons, on hand-built
+returns."""
+
+from __future__ import annotations
+
+import importlib.util
+import sys
+from pathlib import Path
+
+import pytest
+
+pytest.importorskip("jax")
+pytest.importorskip("flax")
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _script():
+    spec = importlib.util.spec_from_file_location("rl_baselines", ROOT / "scripts" /
+                                                  "rl_baselines.py")
+    module = importlib.util.module_from_spec(spec)
+    sys.modules["rl_baselines"] = module
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_po_tests_name_only_the_differences_that_survive_holm():
+    rl = _script()
+    same = [10.0, 12.0, 11.0]
+    po = {(v, m, p): {"self_play": list(same)} for v in ("full", "V3") for m in ("paper",)
+          for p in ("ff", "ff-belief")}
+    po["V3", "paper", "ff"] = {"self_play": [0.0, 0.5, 1.0]}  # V3 costs the feed-forward policy
+    lines = rl.po_tests(po)
+    views, policies, caveat = lines
+    # Welch's t on (10, 12, 11) against (0, 0.5, 1): p about 0.003, Holm over 2 comparisons
+    assert views.startswith("- Views compared (2 comparisons, Welch's t over 3 seeds, Holm): "
+                            "V3 vs full, paper, feed-forward (-10.5, Holm p = 0.0")
+    assert "feed-forward + belief" not in views  # no difference there: not named
+    assert "feed-forward + belief vs feed-forward, V3 paper (+10.5" in policies
+    assert "no equivalence is claimed" in caveat
+    flat = {k: {"self_play": list(same)} for k in po}
+    assert "none differs significantly" in rl.po_tests(flat)[0]
