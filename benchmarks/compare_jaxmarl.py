@@ -36,7 +36,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 SIZES = (64, 256, 1024, 4096)
 HORIZON = 400
-DEFAULT_JAXMARL = Path(os.environ.get("JAXMARL_PYTHON", "/work/refs/jaxmarl-venv/bin/python"))
+DEFAULT_JAXMARL = Path(os.environ.get("JAXMARL_PYTHON", ROOT / ".venv-jaxmarl" / "bin" / "python"))
 
 
 # -- workers (one process each; read "N TICKS" lines, answer one JSON line) ----------------------

@@ -10,7 +10,7 @@ every option the participant could pick (lower case, as the grader reads the log
 authors' code raises, the error is recorded.
 
     python benchmarks/reference/tmm_hai/make_grader_score_goldens.py \\
-        --authors /work/.mirror/gt-cec+tmm-hai/repo --out tests/data/tmm_hai_grader_scores.json
+        --authors tmm-hai/.git --out tests/data/tmm_hai_grader_scores.json
 
 Output (JSON, one score a line): ``{"authors", "authors_commit", "how", "scores":
 [[question_id, variant, question, response, participant_option, score or "error: ..."],
@@ -40,8 +40,9 @@ SOUP_COUNTS = tuple(f"{n} soups" for n in range(13))
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--authors", default="/work/.mirror/gt-cec+tmm-hai/repo",
-                    help="git directory of gt-cec/tmm-hai")
+    ap.add_argument("--authors", required=True,
+                    help="git directory of a clone of https://github.com/gt-cec/tmm-hai "
+                    "(e.g. tmm-hai/.git)")
     ap.add_argument("--out", default=str(ROOT / "tests/data/tmm_hai_grader_scores.json"))
     args = ap.parse_args(argv)
     commit, grader, _ = load_authors(args.authors)

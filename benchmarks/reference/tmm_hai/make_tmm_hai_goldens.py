@@ -1,8 +1,8 @@
 """Golden SA answers from the authors' study software (``gt-cec/tmm-hai``) on this package's study.
 
 The authors' grading code needs only the standard library. This script takes it from a checkout
-OUTSIDE the package (a git directory, e.g. the mirror that ``fetch github:gt-cec/tmm-hai``
-leaves at ``/work/.mirror/gt-cec+tmm-hai/repo``), copies ``grader.py`` and ``smm/`` into a
+OUTSIDE the package (the git directory of a clone, e.g. ``git clone
+https://github.com/gt-cec/tmm-hai`` then ``--authors tmm-hai/.git``), copies ``grader.py`` and ``smm/`` into a
 temporary folder and imports them from there (``make_smm``, which only draws, is replaced by an
 empty module). Nothing of it is copied into the repository, and the package never imports it.
 
@@ -17,7 +17,7 @@ A model update that raises (``KeyError 'title'`` with independent copies) ends t
 crash is recorded. An answer that raises is recorded as ``"error: ..."``.
 
     python benchmarks/reference/tmm_hai/make_tmm_hai_goldens.py \\
-        --authors /work/.mirror/gt-cec+tmm-hai/repo --out tests/data/tmm_hai_golden.json.gz
+        --authors tmm-hai/.git --out tests/data/tmm_hai_golden.json.gz
 
 Output (gzip JSON): ``{"authors_commit", "how", "episodes": {file name: {"sha256", "gz_b64"}},
 "runs": [{"episode", "layout", "view", "shared", "crash", "answers": [[tick, question_id,
@@ -166,8 +166,9 @@ def run(grader, smm_mod, episode, view: str, shared: bool) -> dict:
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--authors", default="/work/.mirror/gt-cec+tmm-hai/repo",
-                    help="git directory of gt-cec/tmm-hai")
+    ap.add_argument("--authors", required=True,
+                    help="git directory of a clone of https://github.com/gt-cec/tmm-hai "
+                    "(e.g. tmm-hai/.git)")
     ap.add_argument("--study", default=str(ROOT / "overcooked_po/data/studies/synthetic"))
     ap.add_argument("--participants", default="P1,P2",
                     help="comma-separated participants whose rounds are used")
