@@ -787,8 +787,9 @@ def mixed_lines(s: Summary) -> list[str]:
             out.append(f"- `{m}`: not fitted (the same score at every view for every "
                        "participant, or too few data).")
             continue
+        p_text = "p < 0.001" if f.p < 0.001 else f"p = {_p(f.p)}"
         out.append(f"- `{m}`, {f.a} to {f.b}: {f.effect:+.3f} [{f.lo:+.3f}, {f.hi:+.3f}] "
-                   f"(p = {_p(f.p)}, {f.n_answers} answers of {f.n_participants} "
+                   f"({p_text}, {f.n_answers} answers of {f.n_participants} "
                    f"participants{'' if f.converged else ', did not converge'}): "
                    f"**{f.verdict()}** (equivalence margin +/-{EQUIVALENCE_MARGIN:.2f}).")
     return out
