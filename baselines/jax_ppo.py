@@ -520,14 +520,15 @@ FIELDS = ("steps", "episodes", "return", "length", "shaping", "loss", "policy_lo
 def train(cfg: Config, out: Path | None = None, log_every: int = 10,
           progress: bool = True, seeds: list[int] | None = None) -> dict:
     """Train ``cfg`` once per seed (``seeds``, default ``[cfg.seed]``), all seeds in one
-    compiled, ``jax.vmap``-ed update; write the run folder ``out`` (module docstring; with
+    compiled, ``jax.vmap``-ed update (recurrent policies and grid observations: one seed
+    after another, :func:`_train_one_by_one`); write the run folder ``out`` (module docstring; with
     several seeds one folder ``out/s<seed>`` per seed). Returns the summary (env steps of all
     seeds, seconds, env steps/s after the first update's compile, each seed's final return and
     curve)."""
     seeds = [cfg.seed] if seeds is None else [int(x) for x in seeds]
     if not seeds:
         raise OvercookedPOError("seeds must name at least one seed")
-    if cfg.policy == "gru" and len(seeds) > 1:
+    if (cfg.policy == "gru" or cfg.obs_type == "grid") and len(seeds) > 1:
         return _train_one_by_one(cfg, out, log_every, progress, seeds)
     trainer = Trainer(cfg)
     runner = jax.jit(jax.vmap(trainer.init))(jnp.asarray(seeds))  # compiled: no eager ops
@@ -598,9 +599,10 @@ def train(cfg: Config, out: Path | None = None, log_every: int = 10,
 
 def _train_one_by_one(cfg: Config, out: Path | None, log_every: int, progress: bool,
                       seeds: list[int]) -> dict:
-    """:func:`train` of a recurrent policy for several seeds, one seed after another (the
-    GRU's update vmapped over seeds stalls XLA's CPU runtime), with the same files and
-    summary as a vmapped run."""
+    """:func:`train` for several seeds one after another, with the same files and summary as
+    a vmapped run: for recurrent policies and grid observations, whose update vmapped over
+    seeds has stalled XLA's CPU runtime (jaxlib 0.10.2: the process waits on the result with
+    no CPU in use; feature-vector runs have not)."""
     runs = [train(dataclasses.replace(cfg, seed=seed), None if out is None else
                   Path(out) / f"s{seed}", log_every, progress) for seed in seeds]
     seconds = sum(r["seconds"] for r in runs)
@@ -664,7 +666,8 @@ def _parser() -> argparse.ArgumentParser:
         else:
             ap.add_argument(flag, type=type(v), default=v)
     ap.add_argument("--seeds", type=int, nargs="+", default=None,
-                    help="train these seeds together (one compile, vmapped); default --seed")
+                    help="train these seeds together (one compile, vmapped; recurrent policies "
+                    "and grid observations one after another); default --seed")
     ap.add_argument("--out", type=Path, default=None, help="run folder (default: runs/...)")
     return ap
 

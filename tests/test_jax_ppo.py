@@ -133,8 +133,8 @@ def test_short_training_run(tmp_path, algo, policy, obs_type, view):
 @pytest.mark.slow
 @pytest.mark.parametrize("policy", ["ff", "gru"])
 def test_seeds_train_together_and_differ(tmp_path, policy):
-    """Two seeds in one run (vmapped; a GRU's one after another): one folder each, different
-    weights, the same steps."""
+    """Two seeds in one run (vmapped; a GRU's, like grid observations', one after another):
+    one folder each, different weights, the same steps."""
     cfg = Config(steps=2 * 8 * 16, num_envs=8, num_steps=16, num_minibatches=2,
                  update_epochs=1, horizon=20, policy=policy)
     summary = jax_ppo.train(cfg, tmp_path, progress=False, seeds=[3, 4])
