@@ -234,6 +234,41 @@ def _figures(cls: dict, po: dict, seeds: list[int]) -> list[str]:
     return names
 
 
+def _same_views(layout: str, views: list[str]) -> list[list[str]]:
+    """Groups of ``views`` that see the same cells from every pose on ``layout``."""
+    from overcooked_po.vector import VectorEngine
+
+    groups: list[tuple[list[np.ndarray], list[str]]] = []
+    for v in views:
+        masks = VectorEngine(layout, 1, None, v)._masks
+        for known, names in groups:
+            if all(np.array_equal(a, b) for a, b in zip(known, masks, strict=True)):
+                names.append(v)
+                break
+        else:
+            groups.append((masks, [v]))
+    return [names for _, names in groups if len(names) > 1]
+
+
+def _same_observations(po: dict) -> list[str]:
+    """Sentences on the table's rows that train on identical observations: views that see the
+    same cells of the kitchen, and the full view under both models."""
+    out = []
+    views = list(dict.fromkeys(k[0] for k in po))
+    for group in _same_views(PO_LAYOUT, views):
+        out.append(f"On {PO_LAYOUT} the views {' and '.join(group)} see the same cells from "
+                   "every pose, so their rows come from runs on identical observations.")
+    if "full" in views:
+        same = all(po["full", m, p]["self_play"] == po["full", PO_MODELS[0], p]["self_play"]
+                   for m in PO_MODELS for p in POLICY_NAMES if ("full", m, p) in po
+                   and ("full", PO_MODELS[0], p) in po)
+        out.append("Under the full view both models show everything, so the two full-view rows "
+                   "come from separate runs on identical observations"
+                   + (" and end identical: a check of the setup, not a finding." if same else
+                      ", yet end differently: those runs did not repeat each other."))
+    return [" ".join(out), ""] if out else []
+
+
 def po_tests(po: dict) -> list[str]:
     """Sentences on the partial-observability table: each reduced view against ``full`` (per
     model and policy) and each policy against feed-forward (per view and model), Welch's
@@ -395,10 +430,7 @@ def write(args, cls: dict, po: dict, seeds: list[int], po_seeds: list[int]) -> s
                     for p in policies) + " |")
         lines += [
             "",
-            *(["Under the full view both models show everything, so the two full-view rows "
-               "come from separate runs that see identical observations and end identical: a "
-               "check of the setup, not a finding.", ""]
-              if all(("full", m, "ff") in po for m in PO_MODELS) else []),
+            *_same_observations(po),
             *po_tests(po),
             "",
             "![partial observability](rl_baselines/po.png)",

@@ -40,3 +40,15 @@ def test_po_tests_name_only_the_differences_that_survive_holm():
     assert "no equivalence is claimed" in caveat
     flat = {k: {"self_play": list(same)} for k in po}
     assert "none differs significantly" in rl.po_tests(flat)[0]
+
+
+def test_views_that_see_the_same_cells_are_named_with_their_identical_rows():
+    rl = _script()
+    # on cramped_room (5 x 4 cells) D4 and D6 see the same cells from every pose; V3 does not
+    assert rl._same_views("cramped_room", ["full", "D6", "D4", "V3"]) == [["D6", "D4"]]
+    po = {(v, m, "ff"): {"self_play": [1.0, 2.0]} for v in ("full", "D6", "D4")
+          for m in ("paper", "strict")}
+    text = rl._same_observations(po)[0]
+    assert "the views D6 and D4 see the same cells" in text and "end identical" in text
+    po["full", "strict", "ff"] = {"self_play": [3.0, 2.0]}
+    assert "yet end differently" in rl._same_observations(po)[0]
