@@ -208,7 +208,7 @@ def _figures(cls: dict, po: dict, seeds: list[int]) -> list[str]:
         plt.close(fig)
         names.append("crossplay.png")
     if po:
-        fig, ax = plt.subplots(figsize=(7, 3.2))
+        fig, ax = plt.subplots(figsize=(8.5, 3.2))
         labels, x, labelled = [], 0, set()
         for view in dict.fromkeys(k[0] for k in po):
             for model in dict.fromkeys(k[1] for k in po):
@@ -224,9 +224,10 @@ def _figures(cls: dict, po: dict, seeds: list[int]) -> list[str]:
         shift = 0.14 * (len({key[2] for key in po}) - 1)
         ax.set_xticks(np.arange(len(labels)) + shift, labels, fontsize=8)
         ax.set_ylabel("sparse return per episode")
-        ax.set_title(f"Partial observability on {PO_LAYOUT} (self-play, 95% CI over seeds)",
-                     fontsize=9)
-        ax.legend(fontsize=8)
+        n = sorted({len(r["self_play"]) for r in po.values()})
+        ax.set_title(f"Partial observability on {PO_LAYOUT} (self-play, mean and 95% CI over "
+                     f"{'/'.join(map(str, n))} seeds)", fontsize=9)
+        ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.0, 1.0), frameon=False)
         fig.tight_layout()
         write_figure(fig, FIGURES / "po.png", dpi=100)
         plt.close(fig)
@@ -269,6 +270,11 @@ def _same_observations(po: dict) -> list[str]:
     return [" ".join(out), ""] if out else []
 
 
+def _p_below(q: float) -> str:
+    """A p-value below 0.05 to 3 decimals, or 4 where 3 would round it up to 0.050."""
+    return f"{q:.4f}" if round(q, 3) >= 0.05 else f"{q:.3f}"
+
+
 def po_tests(po: dict) -> list[str]:
     """Sentences on the partial-observability table: each reduced view against ``full`` (per
     model and policy) and each policy against feed-forward (per view and model), Welch's
@@ -282,7 +288,7 @@ def po_tests(po: dict) -> list[str]:
         if not tested:
             return []
         holm = multipletests([t[3] for t in tested], method="holm")[1]
-        return [f"{name} ({np.mean(b) - np.mean(a):+.1f}, Holm p = {q:.3f})"
+        return [f"{name} ({np.mean(b) - np.mean(a):+.1f}, Holm p = {_p_below(q)})"
                 for (name, a, b, _), q in zip(tested, holm, strict=True) if q < 0.05]
 
     views = [v for v in PO_VIEWS if v != "full"]

@@ -38,6 +38,7 @@ def test_po_tests_name_only_the_differences_that_survive_holm():
     assert "feed-forward + belief" not in views  # no difference there: not named
     assert "feed-forward + belief vs feed-forward, V3 paper (+10.5" in policies
     assert "no equivalence is claimed" in caveat
+    assert rl._p_below(0.0497) == "0.0497" and rl._p_below(0.027) == "0.027"
     flat = {k: {"self_play": list(same)} for k in po}
     assert "none differs significantly" in rl.po_tests(flat)[0]
 
