@@ -388,7 +388,8 @@ def section(s: Summary, fit: FitResult, population: str, observation: str, sourc
     L += view_effects(s)
     if s.mixed:
         L += ["", "Answer-level mixed model over every view (score ~ view narrowing + layout + "
-              "question, random intercept and narrowing slope per participant; narrowing 0 at "
+              "question category, random intercept and narrowing slope per participant; "
+              "narrowing 0 at "
               f"{ref}, 1 at the narrowest view, linear in cells lost; `{MIXED_CSV}`):", ""]
         L += mixed_lines(s)
     L += ["", f"Every paired, equivalence and unpaired test, the means per view and the probe "

@@ -893,7 +893,8 @@ def write_report(s: Summary, out: str | Path, figures: Sequence[Path], *,
         L.append("")
     if s.mixed:
         L += ["Answer-level linear mixed model over every view (statsmodels `MixedLM`: score "
-              "~ view narrowing + layout + question, random intercept and narrowing slope per "
+              "~ view narrowing + layout + question category, random intercept and narrowing "
+              "slope per "
               "participant; narrowing is 0 at the reference view and 1 at the narrowest, "
               "linear in the cells of open floor lost between; estimates in "
               f"`{MIXED_CSV}`), the modelled change from {ref} to the narrowest view; **lower** / "
