@@ -87,11 +87,8 @@ class MemoryEnv:
         """:meth:`JaxEnv.step` (with autoreset); the belief takes in the new observation,
         and starts again from it when the game ended."""
         obs, env_state, rewards, done, infos = self.inner.step(key, state.env, actions)
-        kept, memory, seen = self._remember(obs, state.memory, state.seen)
-        fresh, memory0, seen0 = self._start(obs)
-        out = jnp.where(done, fresh, kept)
-        memory = jnp.where(done, memory0, memory)
-        seen = jnp.where(done, seen0, seen)
+        keep = ~done  # a new episode forgets the old one's belief before its first look
+        out, memory, seen = self._remember(obs, state.memory * keep, state.seen * keep)
         return out, MemoryState(env_state, memory, seen), rewards, done, infos
 
     def step_env(self, key: jax.Array, state: MemoryState, actions: jax.Array):
