@@ -18,6 +18,11 @@ shaped reward times a factor annealed linearly from 1 to 0 over ``--shaping-step
   when an episode ends) between an MLP encoder and the heads.
 - ``--belief true`` (grid observations): each agent's observation carries its belief channels,
   what it last saw of every cell (:class:`overcooked_po.jax.MemoryEnv`).
+- ``--partner bc-human`` (feature observations, a classic kitchen): PPO beside the
+  behaviour-cloned human model (Carroll et al.'s PPO_BC). In every game one seat is the
+  learner (seat 0 in even-numbered games, seat 1 in odd ones) and the other is ``bc-human``,
+  its net run inside the compiled rollout and sampled from its action distribution; only the
+  learner's ticks train the policy. ``--partner self`` (default): self-play.
 
 Writes into ``--out``: ``config.json``, ``curve.csv`` (per update: env steps, mean sparse
 return of the episodes that ended, mean episode length, shaping factor, losses, wall seconds),
@@ -48,12 +53,14 @@ import optax
 from flax import serialization
 
 from overcooked_po.compat.overcooked_ai import load_layout
-from overcooked_po.core.errors import OvercookedPOError
+from overcooked_po.core.errors import ObservationError, OvercookedPOError
 from overcooked_po.files import atomic_write, write_bytes, write_figure, write_text
 from overcooked_po.jax import JaxEnv, make
 
 ALGOS = ("ippo", "mappo")
 POLICIES = ("ff", "gru")
+#: Who plays beside the learner: itself (self-play) or the behaviour-cloned human model.
+PARTNERS = ("self", "bc-human")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -66,6 +73,7 @@ class Config:
     observation: str = "paper"
     obs_type: str = "features"
     belief: bool = False
+    partner: str = "self"
     horizon: int | None = None
     algo: str = "ippo"
     policy: str = "ff"
@@ -97,10 +105,16 @@ class Config:
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int) or v < 1:
                 raise OvercookedPOError(f"{name} {v!r} must be a whole number >= 1")
-        if (self.num_envs * 2) % self.num_minibatches:
+        if self.partner not in PARTNERS:
             raise OvercookedPOError(
-                f"num_minibatches {self.num_minibatches} must divide the {self.num_envs * 2} "
-                "actors (num_envs x 2 agents)")
+                f"partner {self.partner!r} is invalid; valid: {', '.join(PARTNERS)}")
+        if self.partner == "bc-human" and self.obs_type != "features":
+            raise OvercookedPOError(f"partner 'bc-human' reads feature vectors: it needs "
+                                    f"obs_type 'features', got {self.obs_type!r}")
+        if self.learners % self.num_minibatches:
+            raise OvercookedPOError(
+                f"num_minibatches {self.num_minibatches} must divide the {self.learners} "
+                "learning actors (num_envs x 2 agents in self-play, num_envs beside bc-human)")
         for name in ("lr", "gamma", "gae_lambda", "clip", "max_grad_norm"):
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
@@ -112,6 +126,12 @@ class Config:
                                     f"{self.obs_type!r}")
         if self.shaping_steps < 0:
             raise OvercookedPOError(f"shaping_steps {self.shaping_steps!r} must be >= 0")
+
+    @property
+    def learners(self) -> int:
+        """Actors whose ticks train the policy: both seats of every game in self-play, one
+        seat per game beside a partner."""
+        return self.num_envs * (2 if self.partner == "self" else 1)
 
     @property
     def num_updates(self) -> int:
@@ -176,7 +196,7 @@ class Head(nn.Module):
 
 
 class Transition(NamedTuple):
-    """One tick of the rollout, per actor (``num_envs * 2`` of them)."""
+    """One tick of the rollout, per learning actor (``Config.learners`` of them)."""
 
     reset: jax.Array  # (A,) the observation starts an episode
     action: jax.Array
@@ -195,7 +215,7 @@ class Runner(NamedTuple):
     opt_state: Any
     env_state: Any
     obs: jax.Array  # (E, 2, *obs)
-    reset: jax.Array  # (E * 2,)
+    reset: jax.Array  # (L,) per learning actor
     h_actor: jax.Array
     h_critic: jax.Array
     key: jax.Array
@@ -214,7 +234,17 @@ class Trainer:
         if env.n_agents != 2:
             raise OvercookedPOError(
                 f"layout {cfg.layout!r} has {env.n_agents} players; the trainer plays two")
-        self.n_actors = cfg.num_envs * 2
+        self.n_actors = cfg.learners
+        games = np.arange(cfg.num_envs)
+        if cfg.partner == "self":
+            seats = np.arange(cfg.num_envs * 2)
+            self.partner_net = None
+        else:
+            seats = games * 2 + games % 2
+            self.partner_net = _bc_net(env)
+        #: Flat ``(game * 2 + seat)`` indices of the learning actors, then of the partners'.
+        self.learner_seats = jnp.asarray(seats)
+        self.partner_seats = jnp.asarray(np.setdiff1d(np.arange(cfg.num_envs * 2), seats))
         rec = cfg.policy == "gru"
         self.actor = Head(cfg.hidden, env.n_actions, rec)
         self.critic = Head(cfg.hidden, 1, rec)
@@ -260,14 +290,27 @@ class Trainer:
                       jnp.zeros(cfg.num_envs), jnp.zeros(cfg.num_envs, jnp.int32))
 
     def _critic_input(self, obs: jax.Array, state: Any) -> jax.Array:
-        """``(A, critic_dim)``: own observation (IPPO) or world and agent index (MAPPO)."""
+        """``(L, critic_dim)`` per learning actor: own observation (IPPO) or world and agent
+        index (MAPPO)."""
         cfg = self.cfg
         if cfg.algo == "ippo":
-            return obs.reshape(self.n_actors, -1)
+            return obs.reshape(cfg.num_envs * 2, -1)[self.learner_seats]
         world = jax.vmap(self.env.central)(state).reshape(cfg.num_envs, 1, -1)
         world = jnp.broadcast_to(world, (cfg.num_envs, 2, world.shape[-1]))
         ids = jnp.broadcast_to(jnp.eye(2), (cfg.num_envs, 2, 2))
-        return jnp.concatenate([world, ids], -1).reshape(self.n_actors, -1)
+        both = jnp.concatenate([world, ids], -1).reshape(cfg.num_envs * 2, -1)
+        return both[self.learner_seats]
+
+    def _joint_action(self, key: jax.Array, obs: jax.Array, action: jax.Array) -> jax.Array:
+        """``(E, 2)`` actions: the learners' ``action`` in their seats, the partner's (sampled
+        from ``bc-human``'s distribution on its feature vector ``obs``) in the others."""
+        E = self.cfg.num_envs
+        if self.partner_net is None:
+            return action.reshape(E, 2)
+        partner = jax.random.categorical(key, _mlp(self.partner_net,
+                                                   obs[self.partner_seats]))
+        joint = jnp.zeros(E * 2, action.dtype).at[self.learner_seats].set(action)
+        return joint.at[self.partner_seats].set(partner.astype(action.dtype)).reshape(E, 2)
 
     def shaping(self, steps: jax.Array) -> jax.Array:
         """The shaped reward's factor after ``steps`` env steps (1 down to 0)."""
@@ -281,8 +324,9 @@ class Trainer:
         vstep = jax.vmap(env.step)
 
         def env_step(r: Runner, _):
-            key, k_act, k_env = jax.random.split(r.key, 3)
-            obs = r.obs.reshape(A, -1)
+            key, k_act, k_env, k_partner = jax.random.split(r.key, 4)
+            both = r.obs.reshape(E * 2, -1)
+            obs = both[self.learner_seats]
             crit_in = self._critic_input(r.obs, r.env_state)
             h_a, logits = self.actor.apply(r.params["actor"], r.h_actor, obs[None],
                                            r.reset[None])
@@ -292,14 +336,15 @@ class Trainer:
             action = jax.random.categorical(k_act, logits)
             logp = jax.nn.log_softmax(logits)[jnp.arange(A), action]
             obs2, state2, rew, done, info = vstep(jax.random.split(k_env, E), r.env_state,
-                                                  action.reshape(E, 2))
-            reward = rew + self.shaping(r.steps) * info["shaped_reward"]
-            done_a = jnp.repeat(done, 2)
+                                                  self._joint_action(k_partner, both, action))
+            reward = (rew + self.shaping(r.steps) * info["shaped_reward"]).reshape(E * 2)
+            done_a = jnp.repeat(done, 2)[self.learner_seats]
             ret = r.ep_return + rew[:, 0]
             length = r.ep_length + 1
             stats = (jnp.sum(jnp.where(done, ret, 0.0)), jnp.sum(jnp.where(done, length, 0)),
                      jnp.sum(done))
-            t = Transition(r.reset, action, logp, value, reward.reshape(A), done_a, obs, crit_in)
+            t = Transition(r.reset, action, logp, value, reward[self.learner_seats], done_a, obs,
+                           crit_in)
             r = r._replace(env_state=state2, obs=obs2, reset=done_a, h_actor=h_a, h_critic=h_c,
                            key=key, steps=r.steps + E, ep_return=jnp.where(done, 0.0, ret),
                            ep_length=jnp.where(done, 0, length))
@@ -374,6 +419,35 @@ class Trainer:
             "value_loss": losses[2].mean(), "entropy": losses[3].mean(),
         }
         return runner, metrics
+
+
+def _bc_net(env: JaxEnv) -> tuple[jax.Array, ...]:
+    """The weights ``(W0, b0, W1, b1, W2, b2)`` (float32) of ``bc-human``'s net for the env's
+    kitchen; ``ObservationError`` naming the mismatch when its kitchen, cooking rules or
+    feature size differ from the env's, ``RegistryError`` for a kitchen without one."""
+    from agents.bc import checkpoint_path, load_net
+
+    net = load_net(checkpoint_path(env.layout))
+    if net.kitchen == env.layout.name and net.auto_cook and not env.layout.auto_cook:
+        raise ObservationError(f"bc-human of {net.kitchen!r} learned the 2019 cooking rules "
+                               "(cooking starts by itself at 3 ingredients); train beside it "
+                               "with old_dynamics=True (--old-dynamics true)")
+    net.check_layout(env.layout)
+    if net.n_features != int(np.prod(env.obs_shape)):
+        raise OvercookedPOError(f"bc-human of {net.kitchen!r} reads {net.n_features} features; "
+                                f"this env gives {int(np.prod(env.obs_shape))}")
+    return tuple(jnp.asarray(a, jnp.float32) for pair in net.weights for a in pair)
+
+
+def _mlp(weights: tuple[jax.Array, ...], x: jax.Array) -> jax.Array:
+    """``bc-human``'s logits ``(n, 6)`` of feature rows ``x`` (two ReLU layers, as
+    ``agents.bc.BCNet.logits``)."""
+    h = x
+    for k in range(0, len(weights), 2):
+        h = h @ weights[k] + weights[k + 1]
+        if k < len(weights) - 2:
+            h = jax.nn.relu(h)
+    return h
 
 
 # -- checkpoints ----------------------------------------------------------------------------------

@@ -37,6 +37,12 @@ from overcooked_po.layouts import CLASSIC  # noqa: E402
 PO_VIEWS = ("full", "D6", "D4", "V3")
 PO_MODELS = ("paper", "strict")
 PO_LAYOUT = "cramped_room"
+#: Kitchens of further partial-observability tables, where a view hides more of the kitchen:
+#: the budget each needs before its policies cook (env steps per seed) and the cells
+#: (view, model, policy) trained there, in the order they are trained.
+PO_MORE = {"counter_circuit_o_1order": {"steps": 3_000_000, "cells": (
+    ("full", "strict", "ff"), ("V3", "strict", "ff"), ("full", "strict", "ff-belief"),
+    ("V3", "strict", "ff-belief"), ("V3", "strict", "gru"))}}
 POLICY_NAMES = {"ff": "feed-forward", "gru": "GRU", "ff-belief": "feed-forward + belief"}
 #: The classic table's budget by default: env steps per seed and the seeds.
 STEPS, SEEDS = 1_000_000, [0, 1, 2, 3, 4]
@@ -68,15 +74,15 @@ def _train(cfg: Config, folder: Path, seeds: list[int], train: bool = True) -> l
         sub = folder / f"s{seed}"
         if not (sub / "params.msgpack").is_file() or not (sub / "config.json").is_file():
             return False
-        return json.loads((sub / "config.json").read_text()) == dataclasses.asdict(
-            dataclasses.replace(cfg, seed=seed))
+        saved = json.loads((sub / "config.json").read_text())
+        return Config(**saved) == dataclasses.replace(cfg, seed=seed)  # new fields: defaults
 
-    done = all(finished(s) for s in seeds)
-    if not done and not train:
+    todo = [s for s in seeds if not finished(s)]
+    if todo and not train:
         return None
-    if not done:
-        jax_ppo.train(cfg, folder, seeds=seeds)
-        _split_single(folder, seeds)
+    if todo:  # only the seeds not there yet: an interrupted table resumes seed by seed
+        jax_ppo.train(cfg, folder, seeds=todo)
+        _split_single(folder, todo)
     return [json.loads((folder / f"s{s}" / "summary.json").read_text()) for s in seeds]
 
 
@@ -99,37 +105,82 @@ def _load(folder: Path, seeds: list[int]):
 
 
 def classic(args, seeds: list[int]) -> dict:
-    """Self-play IPPO on each classic kitchen: with itself, in cross-play between seeds, with
-    the scripted greedy cook and with ``bc-human``."""
+    """On each classic kitchen, IPPO self-play and PPO beside ``bc-human`` (PPO_BC), each
+    evaluated with itself, in cross-play between seeds, with the scripted greedy cook and with
+    ``bc-human`` in both seats."""
     out: dict = {}
     for kitchen in args.kitchens:
         cfg = Config(layout=kitchen, old_dynamics=True, obs_type="features", view="full",
                      steps=args.steps, num_envs=args.num_envs, num_steps=args.num_steps,
                      shaping_steps=args.shaping_steps or args.steps)
-        folder = args.runs / f"classic_{kitchen}"
-        summaries = _train(cfg, folder, seeds)
+        sp_folder, bc_folder = args.runs / f"classic_{kitchen}", args.runs / f"ppo_bc_{kitchen}"
+        summaries = _train(cfg, sp_folder, seeds)
+        bc_summaries = _train(dataclasses.replace(cfg, partner="bc-human"), bc_folder, seeds)
         if args.train_only:
             continue
-        trainer, params = _load(folder, seeds)
-        sp, xp, bc, greedy = [], [], [], []
-        matrix = np.zeros((len(seeds), len(seeds) + len(PARTNERS)))
-        for i, p in enumerate(params):
-            for j, q in enumerate(params):
-                matrix[i, j] = jax_ppo.evaluate(trainer, p, q, args.episodes, seed=i * 10 + j
-                                                ).mean()
-            for k, partner in enumerate(PARTNERS):
-                matrix[i, len(seeds) + k] = jax_ppo.evaluate_with_partner(
-                    trainer, p, partner, args.episodes, seed=i).mean()
-            sp.append(matrix[i, i])
-            others = [matrix[i, j] for j in range(len(seeds)) if j != i]
-            if others:
-                xp.append(float(np.mean(others)))
-            greedy.append(matrix[i, len(seeds)])
-            bc.append(matrix[i, len(seeds) + PARTNERS.index("bc-human")])
-        out[kitchen] = {"self_play": sp, "cross_play": xp, "bc_human": bc, "greedy": greedy,
-                        "matrix": matrix.tolist(), "summaries": summaries,
-                        "curves": [_curve(folder / f"s{s}") for s in seeds]}
+        row = _evaluate_classic(args, sp_folder, seeds)
+        bc_row = _evaluate_classic(args, bc_folder, seeds)
+        out[kitchen] = {**row, "summaries": summaries,
+                        "curves": [_curve(sp_folder / f"s{s}") for s in seeds],
+                        "ppo_bc": {**bc_row, "summaries": bc_summaries}}
     return out
+
+
+def _evaluate_classic(args, folder: Path, seeds: list[int]) -> dict:
+    """The returns of a run's seeds: the cross-play matrix over its seeds and the held-out
+    partners (seat 0 against seat 1), and beside ``bc-human`` in seat 1 (``bc_human``) and
+    in seat 0 (``bc_human_seat1``: the policy in seat 1)."""
+    trainer, params = _load(folder, seeds)
+    sp, xp, bc, bc1, greedy = [], [], [], [], []
+    matrix = np.zeros((len(seeds), len(seeds) + len(PARTNERS)))
+    for i, p in enumerate(params):
+        for j, q in enumerate(params):
+            matrix[i, j] = jax_ppo.evaluate(trainer, p, q, args.episodes, seed=i * 10 + j
+                                            ).mean()
+        for k, partner in enumerate(PARTNERS):
+            matrix[i, len(seeds) + k] = jax_ppo.evaluate_with_partner(
+                trainer, p, partner, args.episodes, seed=i).mean()
+        sp.append(matrix[i, i])
+        others = [matrix[i, j] for j in range(len(seeds)) if j != i]
+        if others:
+            xp.append(float(np.mean(others)))
+        greedy.append(matrix[i, len(seeds)])
+        bc.append(matrix[i, len(seeds) + PARTNERS.index("bc-human")])
+        bc1.append(float(jax_ppo.evaluate_with_partner(trainer, p, "bc-human", args.episodes,
+                                                       seed=i, seat=1).mean()))
+    return {"self_play": sp, "cross_play": xp, "bc_human": bc, "bc_human_seat1": bc1,
+            "greedy": greedy, "matrix": matrix.tolist()}
+
+
+def beside_bc(cls: dict) -> list[str]:
+    """Sentences comparing PPO_BC with self-play PPO beside ``bc-human`` per kitchen (each
+    seed's return averaged over both seats; Welch's t over seeds, Holm over the kitchens)."""
+    from scipy.stats import ttest_ind
+    from statsmodels.stats.multitest import multipletests
+
+    rows = []
+    for kitchen, r in cls.items():
+        sp = np.add(r["bc_human"], r["bc_human_seat1"]) / 2
+        bc = np.add(r["ppo_bc"]["bc_human"], r["ppo_bc"]["bc_human_seat1"]) / 2
+        p = (ttest_ind(bc, sp, equal_var=False).pvalue
+             if len(sp) > 1 and np.std(sp) + np.std(bc) > 0 else 1.0)
+        rows.append((kitchen, float(bc.mean() - sp.mean()), p))
+    holm = multipletests([r[2] for r in rows], method="holm")[1]
+    better = [f"{k} ({d:+.1f}, Holm p = {_p_below(q)})"
+              for (k, d, _), q in zip(rows, holm, strict=True) if q < 0.05 and d > 0]
+    worse = [f"{k} ({d:+.1f}, Holm p = {_p_below(q)})"
+             for (k, d, _), q in zip(rows, holm, strict=True) if q < 0.05 and d < 0]
+    return [
+        f"- Beside `bc-human` (both seats), PPO_BC against self-play PPO ({len(rows)} "
+        "kitchens, Welch's t over seeds, Holm): "
+        + (f"higher on {'; '.join(better)}" if better else "higher on none")
+        + (f", lower on {'; '.join(worse)}" if worse else "") + ".",
+        "- Carroll et al. report PPO_BC ahead of self-play PPO beside their human proxy, a "
+        "behaviour-cloned model trained on held-out games; the partner here is the same "
+        "`bc-human` PPO_BC trained with, its training partner, not a held-out one. A "
+        "kitchen where the two do not differ is not shown to be equal (no equivalence test "
+        "at this many seeds).",
+    ]
 
 
 def _curve(folder: Path) -> tuple[list[float], list[float]]:
@@ -139,26 +190,28 @@ def _curve(folder: Path) -> tuple[list[float], list[float]]:
     return [float(r["steps"]) for r in rows], [float(r["return"]) for r in rows]
 
 
-def partial_observability(args, seeds: list[int]) -> dict:
+def partial_observability(args, seeds: list[int], layout: str = PO_LAYOUT) -> dict:
     """Return by view and observation model, feed-forward against recurrent (grid
-    observations): each seed's sparse return per training episode over its last 5 updates
-    (self-play under the view it trains with; one compile per run instead of two)."""
+    observations) on ``layout`` (:data:`PO_MORE` sets the budget and the cells of the kitchens
+    beyond cramped_room): each seed's sparse return per training episode over its last 5
+    updates (self-play under the view it trains with; one compile per run instead of two)."""
     out: dict = {}
-    for view in args.views:
-        for model in args.models:
-            for policy in args.policies:
-                cfg = Config(layout=PO_LAYOUT, old_dynamics=True, obs_type="grid", view=view,
-                             observation=model, policy=policy.removesuffix("-belief"),
-                             belief=policy.endswith("-belief"), steps=args.po_steps,
-                             num_envs=args.num_envs, num_steps=args.num_steps,
-                             shaping_steps=args.shaping_steps or args.po_steps)
-                folder = args.runs / f"po_{view}_{model}_{policy}"
-                summaries = _train(cfg, folder, seeds, train=not args.no_train)
-                if args.train_only or summaries is None:
-                    continue
-                out[view, model, policy] = {
-                    "self_play": [s["final_return"] for s in summaries],
-                    "summaries": summaries}
+    more = PO_MORE.get(layout)
+    steps = args.po_steps if more is None or args.full else more["steps"]
+    prefix = "po" if layout == PO_LAYOUT else f"po_{layout}"
+    for view, model, policy in _cells(layout):
+        if view not in args.views or model not in args.models or policy not in args.policies:
+            continue
+        cfg = Config(layout=layout, old_dynamics=True, obs_type="grid", view=view,
+                     observation=model, policy=policy.removesuffix("-belief"),
+                     belief=policy.endswith("-belief"), steps=steps, num_envs=args.num_envs,
+                     num_steps=args.num_steps, shaping_steps=args.shaping_steps or steps)
+        summaries = _train(cfg, args.runs / f"{prefix}_{view}_{model}_{policy}", seeds,
+                           train=not args.no_train)
+        if args.train_only or summaries is None:
+            continue
+        out[view, model, policy] = {"self_play": [s["final_return"] for s in summaries],
+                                    "summaries": summaries, "steps": steps}
     return out
 
 
@@ -207,32 +260,49 @@ def _figures(cls: dict, po: dict, seeds: list[int]) -> list[str]:
         write_figure(fig, FIGURES / "crossplay.png", dpi=100)
         plt.close(fig)
         names.append("crossplay.png")
-    if po:
-        fig, ax = plt.subplots(figsize=(8.5, 3.2))
-        labels, x, labelled = [], 0, set()
-        for view in dict.fromkeys(k[0] for k in po):
-            for model in dict.fromkeys(k[1] for k in po):
-                for k, policy in enumerate(dict.fromkeys(key[2] for key in po)):
-                    if (view, model, policy) not in po:
-                        continue
-                    m, h = _ci(po[view, model, policy]["self_play"])
-                    ax.bar(x + 0.28 * k, m, 0.26, yerr=h, color=f"C{k}",
-                           label=None if policy in labelled else POLICY_NAMES[policy])
-                    labelled.add(policy)
-                labels.append(f"{view}\n{model}")
-                x += 1
-        shift = 0.14 * (len({key[2] for key in po}) - 1)
-        ax.set_xticks(np.arange(len(labels)) + shift, labels, fontsize=8)
-        ax.set_ylabel("sparse return per episode")
-        n = sorted({len(r["self_play"]) for r in po.values()})
-        ax.set_title(f"Partial observability on {PO_LAYOUT} (self-play, mean and 95% CI over "
-                     f"{'/'.join(map(str, n))} seeds)", fontsize=9)
-        ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.0, 1.0), frameon=False)
-        fig.tight_layout()
-        write_figure(fig, FIGURES / "po.png", dpi=100)
-        plt.close(fig)
-        names.append("po.png")
+    for layout, table in po.items():
+        if table:
+            names.append(_po_figure(table, layout))
     return names
+
+
+def _cells(layout: str) -> list[tuple[str, str, str]]:
+    """The (view, model, policy) cells of a kitchen's partial-observability table."""
+    if layout in PO_MORE:
+        return list(PO_MORE[layout]["cells"])
+    return [(v, m, p) for v in PO_VIEWS for m in PO_MODELS for p in POLICY_NAMES]
+
+
+def _po_figure(po: dict, layout: str) -> str:
+    """The bar chart of one kitchen's partial-observability table; returns its file name."""
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(8.5, 3.2))
+    labels, x, labelled = [], 0, set()
+    for view in dict.fromkeys(k[0] for k in po):
+        for model in dict.fromkeys(k[1] for k in po):
+            for k, policy in enumerate(dict.fromkeys(key[2] for key in po)):
+                if (view, model, policy) not in po:
+                    continue
+                m, h = _ci(po[view, model, policy]["self_play"])
+                ax.bar(x + 0.28 * k, m, 0.26, yerr=h, color=f"C{k}",
+                       label=None if policy in labelled else POLICY_NAMES[policy])
+                labelled.add(policy)
+            labels.append(f"{view}\n{model}")
+            x += 1
+    shift = 0.14 * (len({key[2] for key in po}) - 1)
+    ax.set_xticks(np.arange(len(labels)) + shift, labels, fontsize=8)
+    ax.set_ylabel("sparse return per episode")
+    n = sorted({len(r["self_play"]) for r in po.values()})
+    steps = "/".join(f"{s:.0e}" for s in sorted({r["steps"] for r in po.values()}))
+    ax.set_title(f"Partial observability on {layout} (self-play, {steps} steps; mean and 95% "
+                 f"CI over {'/'.join(map(str, n))} seeds)", fontsize=9)
+    ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.0, 1.0), frameon=False)
+    fig.tight_layout()
+    name = "po.png" if layout == PO_LAYOUT else f"po_{layout}.png"
+    write_figure(fig, FIGURES / name, dpi=100)
+    plt.close(fig)
+    return name
 
 
 def _same_views(layout: str, views: list[str]) -> list[list[str]]:
@@ -251,18 +321,19 @@ def _same_views(layout: str, views: list[str]) -> list[list[str]]:
     return [names for _, names in groups if len(names) > 1]
 
 
-def _same_observations(po: dict) -> list[str]:
+def _same_observations(po: dict, layout: str = PO_LAYOUT) -> list[str]:
     """Sentences on the table's rows that train on identical observations: views that see the
     same cells of the kitchen, and the full view under both models."""
     out = []
     views = list(dict.fromkeys(k[0] for k in po))
-    for group in _same_views(PO_LAYOUT, views):
-        out.append(f"On {PO_LAYOUT} the views {' and '.join(group)} see the same cells from "
+    for group in _same_views(layout, views):
+        out.append(f"On {layout} the views {' and '.join(group)} see the same cells from "
                    "every pose, so their rows come from runs on identical observations.")
-    if "full" in views:
-        same = all(po["full", m, p]["self_play"] == po["full", PO_MODELS[0], p]["self_play"]
-                   for m in PO_MODELS for p in POLICY_NAMES if ("full", m, p) in po
-                   and ("full", PO_MODELS[0], p) in po)
+    pairs = [(po["full", m, p]["self_play"], po["full", PO_MODELS[0], p]["self_play"])
+             for m in PO_MODELS[1:] for p in POLICY_NAMES if ("full", m, p) in po
+             and ("full", PO_MODELS[0], p) in po]
+    if pairs:
+        same = all(a == b for a, b in pairs)
         out.append("Under the full view both models show everything, so the two full-view rows "
                    "come from separate runs on identical observations"
                    + (" and end identical: a check of the setup, not a finding." if same else
@@ -310,25 +381,30 @@ def po_tests(po: dict) -> list[str]:
     return out
 
 
-def _missing(po: dict) -> str:
-    """A sentence naming the cells of the full table that were not trained this time."""
-    cells = [f"{v} {m} {POLICY_NAMES[p]}" for v in PO_VIEWS for m in PO_MODELS
-             for p in POLICY_NAMES if (v, m, p) not in po]
+def _missing(po: dict, layout: str = PO_LAYOUT) -> str:
+    """A sentence naming the cells of the kitchen's table that were not trained this time."""
+    every = _cells(layout)
+    cells = [f"{v} {m} {POLICY_NAMES[p]}" for v, m, p in every if (v, m, p) not in po]
     if not cells:
         return ""
-    return (f" Nor, this time, these cells ({len(cells)} of "
-            f"{len(PO_VIEWS) * len(PO_MODELS) * len(POLICY_NAMES)}): {'; '.join(cells)}: their "
+    return (f"Not trained this time, these cells ({len(cells)} of {len(every)}): "
+            f"{'; '.join(cells)}: their "
             "runs did not fit in the time the shared cores gave (`--views`, `--models`, "
             "`--policies` choose what is trained; `-` in the table).")
 
 
-def write(args, cls: dict, po: dict, seeds: list[int], po_seeds: list[int]) -> str:
-    """The markdown document."""
+def write(args, cls: dict, po_tables: dict, seeds: list[int], po_seeds: list[int]) -> str:
+    """The markdown document (``po_tables``: each kitchen's partial-observability table)."""
+    cells = [r for table in po_tables.values() for r in table.values()]
     rates = [s["steps_per_second"] for r in cls.values() for s in r["summaries"][:1]]
-    rates += [r["summaries"][0]["steps_per_second"] for r in po.values()]
+    rates += [r["ppo_bc"]["summaries"][0]["steps_per_second"] for r in cls.values()]
+    rates += [r["summaries"][0]["steps_per_second"] for r in cells]
     cpu = [s["steps_per_cpu_second"] for r in cls.values() for s in r["summaries"][:1]]
-    cpu += [r["summaries"][0]["steps_per_cpu_second"] for r in po.values()]
-    loads = [r["summaries"][0]["load_average"][0] for r in [*cls.values(), *po.values()]]
+    cpu += [r["ppo_bc"]["summaries"][0]["steps_per_cpu_second"] for r in cls.values()]
+    cpu += [r["summaries"][0]["steps_per_cpu_second"] for r in cells]
+    loads = [r["summaries"][0]["load_average"][0] for r in [*cls.values(), *cells]]
+    more = [f"{r['steps']:,.0f} on {k}" for k, table in po_tables.items() if k != PO_LAYOUT
+            for r in list(table.values())[:1]]
     cfg = Config()
     command = " ".join(["python", "scripts/rl_baselines.py", *sys.argv[1:]])
     lines = [
@@ -343,8 +419,9 @@ def write(args, cls: dict, po: dict, seeds: list[int], po_seeds: list[int]) -> s
         "## Budget",
         "",
         f"**{args.steps:,.0f} env steps per seed, seeds {', '.join(map(str, seeds))}** on the "
-        f"classic kitchens; **{args.po_steps:,.0f} per seed, seeds "
-        f"{', '.join(map(str, po_seeds))}** for the partial-observability table. An env step "
+        f"classic kitchens; **{args.po_steps:,.0f} per seed on {PO_LAYOUT}"
+        + (f" ({', '.join(more)})" if more else "") + ", seeds "
+        f"{', '.join(map(str, po_seeds))}** for the partial-observability tables. An env step "
         f"is one tick of one game (both seats act). This is what fits on "
         f"{os.cpu_count()} shared CPU cores (no GPU) in the time available: the published "
         "baselines train 1e6-1e7 steps per run, so these policies are far from converged and "
@@ -384,6 +461,31 @@ def write(args, cls: dict, po: dict, seeds: list[int], po_seeds: list[int]) -> s
                          f"{_cell(r['greedy'])} | {_cell(r['bc_human'])} |")
         lines += [
             "",
+            "### PPO beside bc-human (PPO_BC)",
+            "",
+            "PPO trained beside `bc-human` (`--partner bc-human`: the learner in seat 0 in "
+            "half the games and seat 1 in the others, the same budget of env steps and the "
+            "same settings, so it learns from one seat's ticks per game where self-play learns "
+            "from both), against "
+            "the self-play policies above, both beside `bc-human` with the trained policy in "
+            "seat 0 and in seat 1; PPO_BC also with the greedy cook (policy in seat 0) and in "
+            "cross-play between its seeds.",
+            "",
+            "| kitchen | self-play PPO + bc-human, policy in seat 0 | policy in seat 1 | "
+            "PPO_BC + bc-human, policy in seat 0 | policy in seat 1 | PPO_BC with greedy | "
+            "PPO_BC cross-play |",
+            "|---|---|---|---|---|---|---|",
+        ]
+        for kitchen, r in cls.items():
+            b = r["ppo_bc"]
+            lines.append(f"| {kitchen} | {_cell(r['bc_human'])} | {_cell(r['bc_human_seat1'])} "
+                         f"| {_cell(b['bc_human'])} | {_cell(b['bc_human_seat1'])} | "
+                         f"{_cell(b['greedy'])} | "
+                         f"{_cell(b['cross_play']) if b['cross_play'] else '-'} |")
+        lines += [
+            "",
+            *beside_bc(cls),
+            "",
             "Published numbers to compare with, at their budgets (not reproduced here; read "
             "them in the sources, which give them as figures rather than tables): Carroll et "
             "al., *On the Utility of Learning about Humans for Human-AI Coordination*, NeurIPS "
@@ -410,43 +512,50 @@ def write(args, cls: dict, po: dict, seeds: list[int], po_seeds: list[int]) -> s
         for i, s in enumerate(seeds):
             lines.append(f"| seed {s} | " + " | ".join(f"{v:.1f}" for v in m[i]) + " |")
         lines += ["", "![cross-play](rl_baselines/crossplay.png)", ""]
-    policies = list(dict.fromkeys(k[2] for k in po))
-    if po:
-        lines += [
-            f"## What partial observability costs ({PO_LAYOUT}, 2019 rules)",
-            "",
-            "IPPO self-play with grid observations through each view, under the `paper` "
-            "model (every agent and what it holds always seen, loose objects and pot contents "
-            "only in view) and the `strict` one (the partner too only in view): a feed-forward "
-            "policy, a GRU policy (memory it learns), and a feed-forward policy given belief "
-            "channels (each agent's last-seen contents of every cell beside its observation, "
-            "`overcooked_po.jax.MemoryEnv`). Each cell: the sparse return per training "
-            "episode over each seed's last 5 updates (self-play, sampling, under the view it "
-            "trained with), mean ± 95% t-interval over seeds.",
-            "",
-            "| view | model | " + " | ".join(POLICY_NAMES[p] for p in policies) + " |",
-            "|---|---|" + "---|" * len(policies),
-        ]
-        for view in dict.fromkeys(k[0] for k in po):
-            for model in dict.fromkeys(k[1] for k in po):
-                if not any((view, model, p) in po for p in policies):
-                    continue
-                lines.append(f"| {view} | {model} | " + " | ".join(
-                    _cell(po[view, model, p]["self_play"]) if (view, model, p) in po else "-"
-                    for p in policies) + " |")
-        lines += [
-            "",
-            *_same_observations(po),
-            *po_tests(po),
-            "",
-            "![partial observability](rl_baselines/po.png)",
-            "",
-            f"Not done at this budget: counter_circuit and the study kitchens (where views bite "
-            f"most, but nothing learns to cook there in {args.po_steps:,.0f} steps)."
-            + _missing(po),
-            "",
-        ]
+    for layout, po in po_tables.items():
+        if po:
+            lines += _po_section(po, layout, args)
     return "\n".join(lines)
+
+
+def _po_section(po: dict, layout: str, args) -> list[str]:
+    """The markdown of one kitchen's partial-observability table."""
+    policies = list(dict.fromkeys(k[2] for k in po))
+    steps = "/".join(f"{s:,.0f}" for s in sorted({r["steps"] for r in po.values()}))
+    lines = [
+        f"## What partial observability costs ({layout}, 2019 rules)",
+        "",
+        f"IPPO self-play with grid observations through each view ({steps} env steps per "
+        "seed), under the `paper` model (every agent and what it holds always "
+        "seen, loose objects and pot contents only in view) and the `strict` one (the partner "
+        "too only in view): a feed-forward policy, a GRU policy (memory it learns), and a "
+        "feed-forward policy given belief channels (each agent's last-seen contents of every "
+        "cell beside its observation, `overcooked_po.jax.MemoryEnv`). Each cell: the sparse "
+        "return per training episode over each seed's last 5 updates (self-play, sampling, "
+        "under the view it trained with), mean ± 95% t-interval over seeds.",
+        "",
+        "| view | model | " + " | ".join(POLICY_NAMES[p] for p in policies) + " |",
+        "|---|---|" + "---|" * len(policies),
+    ]
+    for view in dict.fromkeys(k[0] for k in po):
+        for model in dict.fromkeys(k[1] for k in po):
+            if not any((view, model, p) in po for p in policies):
+                continue
+            lines.append(f"| {view} | {model} | " + " | ".join(
+                _cell(po[view, model, p]["self_play"]) if (view, model, p) in po else "-"
+                for p in policies) + " |")
+    name = "po.png" if layout == PO_LAYOUT else f"po_{layout}.png"
+    missing = _missing(po, layout)
+    return [
+        *lines,
+        "",
+        *_same_observations(po, layout),
+        *po_tests(po),
+        "",
+        f"![partial observability on {layout}](rl_baselines/{name})",
+        "",
+        *([missing, ""] if missing else []),
+    ]
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -470,6 +579,10 @@ def main(argv: list[str] | None = None) -> int:
                     default=list(POLICY_NAMES),
                     help="policies of the partial-observability table (ff-belief: "
                     "feed-forward with the belief channels of overcooked_po.jax.MemoryEnv)")
+    ap.add_argument("--po-kitchens", nargs="+", choices=(PO_LAYOUT, *PO_MORE),
+                    default=[PO_LAYOUT, *PO_MORE],
+                    help="kitchens of the partial-observability tables (the ones beyond "
+                    f"{PO_LAYOUT} train their own budget and cells, PO_MORE in this script)")
     ap.add_argument("--only", nargs="+", choices=("classic", "po"), default=["classic", "po"])
     ap.add_argument("--full", action="store_true", help="1e7 steps, 5 seeds, 2.5e6 shaping")
     ap.add_argument("--train-only", action="store_true", help="train what is missing, no page")
@@ -483,7 +596,8 @@ def main(argv: list[str] | None = None) -> int:
         args.seeds = args.po_seeds = [0, 1, 2, 3, 4]
         args.num_envs, args.num_steps, args.shaping_steps = 64, 256, 2_500_000
     cls = classic(args, args.seeds) if "classic" in args.only else {}
-    po = partial_observability(args, args.po_seeds) if "po" in args.only else {}
+    po = {layout: partial_observability(args, args.po_seeds, layout)
+          for layout in args.po_kitchens} if "po" in args.only else {}
     if args.train_only:
         return 0
     _figures(cls, po, args.seeds)
@@ -491,7 +605,8 @@ def main(argv: list[str] | None = None) -> int:
     write_text(args.out, text + "\n")
     results = {"classic": {k: {kk: vv for kk, vv in v.items() if kk != "curves"}
                            for k, v in cls.items()},
-               "po": {"/".join(k): v for k, v in po.items()},
+               "po": {layout: {"/".join(k): v for k, v in table.items()}
+                      for layout, table in po.items()},
                "args": {k: str(v) for k, v in vars(args).items()}}
     write_text(args.runs / "results.json", json.dumps(results, indent=1, default=str))
     print(f"wrote {args.out}")

@@ -24,6 +24,9 @@ from baselines.jax_ppo import Config, Trainer, load_params, save_params  # noqa:
     (dict(lr=float("nan")), "lr nan"), (dict(shaping_steps=-1), "shaping_steps -1"),
     (dict(belief=True), "belief channels need obs_type 'grid'"),
     (dict(belief="yes", obs_type="grid"), "belief 'yes' must be true or false"),
+    (dict(partner="bc"), "partner 'bc' is invalid; valid: self, bc-human"),
+    (dict(partner="bc-human", obs_type="grid"), "needs obs_type 'features', got 'grid'"),
+    (dict(partner="bc-human", num_envs=6), "divide the 6 learning actors"),
 ])
 def test_config_refuses_bad_settings(bad, match):
     with pytest.raises(OvercookedPOError, match=match):
@@ -145,3 +148,46 @@ def test_seeds_train_together_and_differ(tmp_path, policy):
     wb = np.asarray(b["actor"]["params"]["Dense_0"]["kernel"])
     assert not np.array_equal(wa, wb)
     assert json.loads((tmp_path / "s4" / "config.json").read_text())["seed"] == 4
+
+
+@pytest.mark.slow
+def test_bc_partner_plays_bc_humans_actions_in_its_seats():
+    """Beside ``bc-human`` the learner holds seat 0 in even games and seat 1 in odd ones; the
+    other seat gets the action sampled from ``agents.bc``'s net on that seat's features."""
+    from agents.bc import checkpoint_path, load_net
+
+    cfg = Config(layout="cramped_room", old_dynamics=True, partner="bc-human", num_envs=6,
+                 num_minibatches=2)
+    trainer = Trainer(cfg)
+    assert trainer.n_actors == 6
+    assert np.asarray(trainer.learner_seats).tolist() == [0, 3, 4, 7, 8, 11]
+    runner = trainer.init(0)
+    both = runner.obs.reshape(12, -1)
+    mine = jax.numpy.arange(6) % 6
+    key = jax.random.key(5)
+    joint = np.asarray(trainer._joint_action(key, both, mine))
+    assert joint[[0, 1, 2, 3, 4, 5], [0, 1, 0, 1, 0, 1]].tolist() == [0, 1, 2, 3, 4, 5]
+    net = load_net(checkpoint_path("cramped_room"))
+    theirs = np.asarray(both)[[1, 2, 5, 6, 9, 10]]
+    want = jax.random.categorical(key, jax.numpy.asarray(net.logits(theirs), jax.numpy.float32))
+    assert joint[[0, 1, 2, 3, 4, 5], [1, 0, 1, 0, 1, 0]].tolist() == np.asarray(want).tolist()
+    with pytest.raises(OvercookedPOError, match="old_dynamics=True"):
+        Trainer(Config(partner="bc-human", num_envs=2, num_minibatches=2))
+    with pytest.raises(OvercookedPOError, match="no checkpoint for kitchen 'RSMM3'"):
+        Trainer(Config(layout="rsmm3", partner="bc-human", num_envs=2, num_minibatches=2))
+
+
+@pytest.mark.slow
+def test_training_beside_bc_human_learns_from_its_seat_only(tmp_path):
+    """A short PPO_BC run: one learning actor per game, a loadable run that names its
+    partner, and a policy that plays beside ``bc-human`` on the numpy engine."""
+    cfg = Config(layout="cramped_room", old_dynamics=True, partner="bc-human",
+                 steps=2 * 8 * 32, num_envs=8, num_steps=32, num_minibatches=2,
+                 update_epochs=1, horizon=40)
+    summary = jax_ppo.train(cfg, tmp_path, progress=False)
+    assert summary["steps"] == 2 * 8 * 32
+    assert json.loads((tmp_path / "config.json").read_text())["partner"] == "bc-human"
+    trainer, params = jax_ppo.load_run(tmp_path)
+    assert trainer.cfg.partner == "bc-human"
+    beside = jax_ppo.evaluate_with_partner(trainer, params, "bc-human", episodes=3, seat=1)
+    assert beside.shape == (3,) and (beside >= 0).all()

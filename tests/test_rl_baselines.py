@@ -53,3 +53,27 @@ def test_views_that_see_the_same_cells_are_named_with_their_identical_rows():
     assert "the views D6 and D4 see the same cells" in text and "end identical" in text
     po["full", "strict", "ff"] = {"self_play": [3.0, 2.0]}
     assert "yet end differently" in rl._same_observations(po)[0]
+
+
+def test_ppo_bc_comparison_averages_both_seats_and_names_holm_survivors():
+    rl = _script()
+    flat = [10.0, 11.0, 12.0]
+    cls = {k: {"bc_human": list(flat), "bc_human_seat1": list(flat),
+               "ppo_bc": {"bc_human": list(flat), "bc_human_seat1": list(flat)}}
+           for k in ("cramped_room", "coordination_ring")}
+    # PPO_BC well ahead on cramped_room in both seats; on coordination_ring ahead in seat 0
+    # only and behind by as much in seat 1, which the mean over both seats cancels
+    cls["cramped_room"]["ppo_bc"] = {"bc_human": [30.0, 31.0, 32.0],
+                                     "bc_human_seat1": [30.0, 31.0, 32.0]}
+    cls["coordination_ring"]["ppo_bc"] = {"bc_human": [40.0, 41.0, 42.0],
+                                          "bc_human_seat1": [-20.0, -19.0, -18.0]}
+    first, caveat = rl.beside_bc(cls)
+    # Welch's t on (30, 31, 32) against (10, 11, 12): p about 1e-4, Holm over 2 kitchens
+    assert first.startswith("- Beside `bc-human` (both seats), PPO_BC against self-play PPO "
+                            "(2 kitchens, Welch's t over seeds, Holm): higher on cramped_room "
+                            "(+20.0, Holm p = 0.")
+    assert "coordination_ring" not in first and "lower on" not in first
+    assert "not a held-out one" in caveat
+    cls["cramped_room"]["ppo_bc"] = {"bc_human": [0.0, 0.5, 1.0],
+                                     "bc_human_seat1": [0.0, 0.5, 1.0]}
+    assert "higher on none, lower on cramped_room (-10.5" in rl.beside_bc(cls)[0]
