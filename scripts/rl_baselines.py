@@ -1,10 +1,11 @@
 """Regenerate ``docs/rl_baselines.md``: PPO baselines of the compiled trainer
-(``baselines.jax_ppo``) on the classic kitchens, the cost of partial observability, and a
-cross-play matrix.
+(``baselines.jax_ppo``) on the classic kitchens (self-play and beside ``bc-human``), the cost
+of partial observability on cramped_room and counter_circuit, and a cross-play matrix.
 
     python scripts/rl_baselines.py                    # the budget that fits 2 CPU cores
     python scripts/rl_baselines.py --full             # the full budget: 1e7 steps, 5 seeds
     python scripts/rl_baselines.py --steps 1e6 --seeds 0 1 2 --po-steps 5e5
+    python scripts/rl_baselines.py --train-only --only po --po-kitchens counter_circuit_o_1order
 
 Runs go to ``--runs`` (default ``runs/rl_baselines``); a run whose parameters are there already
 is not trained again, so an interrupted regeneration resumes. Every return is the sparse team
@@ -38,11 +39,18 @@ PO_VIEWS = ("full", "D6", "D4", "V3")
 PO_MODELS = ("paper", "strict")
 PO_LAYOUT = "cramped_room"
 #: Kitchens of further partial-observability tables, where a view hides more of the kitchen:
-#: the budget each needs before its policies cook (env steps per seed) and the cells
-#: (view, model, policy) trained there, in the order they are trained.
-PO_MORE = {"counter_circuit_o_1order": {"steps": 3_000_000, "cells": (
-    ("full", "strict", "ff"), ("V3", "strict", "ff"), ("full", "strict", "ff-belief"),
-    ("V3", "strict", "ff-belief"), ("V3", "strict", "gru"))}}
+#: the budget each needs before its policies cook (env steps per seed), the seeds, the cells
+#: (view, model, policy) trained there in the order they are trained, and why those cells.
+PO_MORE = {"counter_circuit_o_1order": {
+    "steps": 3_000_000, "seeds": (0, 1, 2, 3, 4),
+    "cells": (("full", "strict", "ff"), ("V3", "strict", "ff"), ("V3", "strict", "ff-belief"),
+              ("full", "strict", "ff-belief")),
+    "why": "Here only the question the table asks most directly: what V3 under `strict` costs "
+           "a feed-forward policy and what belief channels win back, with the belief channels "
+           "under the full view as their control (there they carry nothing the observation "
+           "does not show, so a gain there is not one of memory), five seeds each. The GRU (a "
+           "third of the feed-forward speed) and the other views and model did not fit the "
+           "cores' time at this kitchen's budget."}}
 POLICY_NAMES = {"ff": "feed-forward", "gru": "GRU", "ff-belief": "feed-forward + belief"}
 #: The classic table's budget by default: env steps per seed and the seeds.
 STEPS, SEEDS = 1_000_000, [0, 1, 2, 3, 4]
@@ -65,6 +73,15 @@ def _ci(values: list[float]) -> tuple[float, float]:
 def _cell(values: list[float]) -> str:
     m, h = _ci(values)
     return f"{m:.1f} ± {h:.1f}" if len(values) > 1 else f"{m:.1f}"
+
+
+#: The sparse return of one soup per 400-tick episode: a policy that reaches it cooks.
+COOKS = 20.0
+
+
+def _cooks(values: list[float]) -> str:
+    """A cell of returns with how many of them cook: ``"31.2 ± 40.1 (2/5)"``."""
+    return f"{_cell(values)} ({sum(v >= COOKS for v in values)}/{len(values)})"
 
 
 def _train(cfg: Config, folder: Path, seeds: list[int], train: bool = True) -> list[dict] | None:
@@ -198,6 +215,7 @@ def partial_observability(args, seeds: list[int], layout: str = PO_LAYOUT) -> di
     out: dict = {}
     more = PO_MORE.get(layout)
     steps = args.po_steps if more is None or args.full else more["steps"]
+    seeds = seeds if more is None or args.full else list(more["seeds"])
     prefix = "po" if layout == PO_LAYOUT else f"po_{layout}"
     for view, model, policy in _cells(layout):
         if view not in args.views or model not in args.models or policy not in args.policies:
@@ -284,9 +302,12 @@ def _po_figure(po: dict, layout: str) -> str:
             for k, policy in enumerate(dict.fromkeys(key[2] for key in po)):
                 if (view, model, policy) not in po:
                     continue
-                m, h = _ci(po[view, model, policy]["self_play"])
-                ax.bar(x + 0.28 * k, m, 0.26, yerr=h, color=f"C{k}",
+                values = po[view, model, policy]["self_play"]
+                m, h = _ci(values)
+                ax.bar(x + 0.28 * k, m, 0.26, yerr=h, color=f"C{k}", alpha=0.75,
                        label=None if policy in labelled else POLICY_NAMES[policy])
+                ax.scatter(np.full(len(values), x + 0.28 * k), values, s=9, color="black",
+                           zorder=3, label=None if labelled else "one seed")
                 labelled.add(policy)
             labels.append(f"{view}\n{model}")
             x += 1
@@ -294,7 +315,7 @@ def _po_figure(po: dict, layout: str) -> str:
     ax.set_xticks(np.arange(len(labels)) + shift, labels, fontsize=8)
     ax.set_ylabel("sparse return per episode")
     n = sorted({len(r["self_play"]) for r in po.values()})
-    steps = "/".join(f"{s:.0e}" for s in sorted({r["steps"] for r in po.values()}))
+    steps = "/".join(f"{s / 1e6:g}M" for s in sorted({r["steps"] for r in po.values()}))
     ax.set_title(f"Partial observability on {layout} (self-play, {steps} steps; mean and 95% "
                  f"CI over {'/'.join(map(str, n))} seeds)", fontsize=9)
     ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.0, 1.0), frameon=False)
@@ -403,8 +424,9 @@ def write(args, cls: dict, po_tables: dict, seeds: list[int], po_seeds: list[int
     cpu += [r["ppo_bc"]["summaries"][0]["steps_per_cpu_second"] for r in cls.values()]
     cpu += [r["summaries"][0]["steps_per_cpu_second"] for r in cells]
     loads = [r["summaries"][0]["load_average"][0] for r in [*cls.values(), *cells]]
-    more = [f"{r['steps']:,.0f} on {k}" for k, table in po_tables.items() if k != PO_LAYOUT
-            for r in list(table.values())[:1]]
+    more = [f"{r['steps']:,.0f} per seed, seeds "
+            f"{', '.join(str(x['seed']) for x in r['summaries'])}, on {k}"
+            for k, table in po_tables.items() if k != PO_LAYOUT for r in list(table.values())[:1]]
     cfg = Config()
     command = " ".join(["python", "scripts/rl_baselines.py", *sys.argv[1:]])
     lines = [
@@ -419,9 +441,10 @@ def write(args, cls: dict, po_tables: dict, seeds: list[int], po_seeds: list[int
         "## Budget",
         "",
         f"**{args.steps:,.0f} env steps per seed, seeds {', '.join(map(str, seeds))}** on the "
-        f"classic kitchens; **{args.po_steps:,.0f} per seed on {PO_LAYOUT}"
-        + (f" ({', '.join(more)})" if more else "") + ", seeds "
-        f"{', '.join(map(str, po_seeds))}** for the partial-observability tables. An env step "
+        f"classic kitchens; **{args.po_steps:,.0f} per seed, seeds "
+        f"{', '.join(map(str, po_seeds))}, on {PO_LAYOUT}"
+        + "".join(f"; {m}" for m in more) + "** for the partial-observability tables. An "
+        "env step "
         f"is one tick of one game (both seats act). This is what fits on "
         f"{os.cpu_count()} shared CPU cores (no GPU) in the time available: the published "
         "baselines train 1e6-1e7 steps per run, so these policies are far from converged and "
@@ -436,7 +459,7 @@ def write(args, cls: dict, po_tables: dict, seeds: list[int], po_seeds: list[int
         f"{args.num_envs} games x {args.num_steps} ticks per update, "
         f"{cfg.update_epochs} epochs of {cfg.num_minibatches} minibatches, 64-unit tanh MLPs, "
         f"lr {cfg.lr}, shaped reward annealed from 1 to 0 over "
-        f"{(args.shaping_steps or args.steps):,.0f} steps.",
+        + (f"{args.shaping_steps:,.0f} steps." if args.shaping_steps else "each run's steps."),
         "",
         "Returns are the sparse team return of a 400-tick episode (20 per soup) with both "
         f"seats sampling from their policies, mean of {args.episodes} episodes per seed, then "
@@ -515,6 +538,9 @@ def write(args, cls: dict, po_tables: dict, seeds: list[int], po_seeds: list[int
     for layout, po in po_tables.items():
         if po:
             lines += _po_section(po, layout, args)
+    if po_tables:
+        lines += ["Not trained: the study kitchens (RSMM3-RSMM6). Their cells did not fit the "
+                  "cores' time beside the tables above.", ""]
     return "\n".join(lines)
 
 
@@ -532,7 +558,8 @@ def _po_section(po: dict, layout: str, args) -> list[str]:
         "feed-forward policy given belief channels (each agent's last-seen contents of every "
         "cell beside its observation, `overcooked_po.jax.MemoryEnv`). Each cell: the sparse "
         "return per training episode over each seed's last 5 updates (self-play, sampling, "
-        "under the view it trained with), mean ± 95% t-interval over seeds.",
+        "under the view it trained with), mean ± 95% t-interval over seeds, and in brackets "
+        f"how many seeds cook (at least one soup, {COOKS:.0f} points, per episode).",
         "",
         "| view | model | " + " | ".join(POLICY_NAMES[p] for p in policies) + " |",
         "|---|---|" + "---|" * len(policies),
@@ -542,13 +569,15 @@ def _po_section(po: dict, layout: str, args) -> list[str]:
             if not any((view, model, p) in po for p in policies):
                 continue
             lines.append(f"| {view} | {model} | " + " | ".join(
-                _cell(po[view, model, p]["self_play"]) if (view, model, p) in po else "-"
+                _cooks(po[view, model, p]["self_play"]) if (view, model, p) in po else "-"
                 for p in policies) + " |")
     name = "po.png" if layout == PO_LAYOUT else f"po_{layout}.png"
     missing = _missing(po, layout)
+    why = PO_MORE.get(layout, {}).get("why")
     return [
         *lines,
         "",
+        *([why, ""] if why else []),
         *_same_observations(po, layout),
         *po_tests(po),
         "",

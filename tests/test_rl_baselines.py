@@ -77,3 +77,10 @@ def test_ppo_bc_comparison_averages_both_seats_and_names_holm_survivors():
     cls["cramped_room"]["ppo_bc"] = {"bc_human": [0.0, 0.5, 1.0],
                                      "bc_human_seat1": [0.0, 0.5, 1.0]}
     assert "higher on none, lower on cramped_room (-10.5" in rl.beside_bc(cls)[0]
+
+
+def test_po_cells_count_the_seeds_that_cook():
+    rl = _script()
+    # one soup (20 points) per 400-tick episode counts as cooking; 19.9 does not
+    assert rl._cooks([0.0, 19.9, 20.0, 95.0]).endswith("(2/4)")
+    assert rl._cooks([0.0, 19.9, 20.0, 95.0]).startswith("33.7 ± ")
