@@ -748,10 +748,18 @@ def _parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     """The command line (see the module docstring)."""
-    args = _parser().parse_args(argv)
+    ap = _parser()
+    args = ap.parse_args(argv)
     kw = {f.name: getattr(args, f.name) for f in dataclasses.fields(Config)}
-    cfg = Config(**kw)
+    try:
+        cfg = Config(**kw)
+    except OvercookedPOError as e:  # a setting out of range: usage and the reason, exit 2
+        ap.error(str(e))
     out = args.out or Path("runs") / f"jax_{cfg.algo}_{cfg.policy}_{cfg.layout}_s{cfg.seed}"
+    try:
+        Trainer(cfg)  # the kitchen, its partner and its rules, checked before any training
+    except OvercookedPOError as e:
+        ap.error(str(e))
     s = train(cfg, out, seeds=args.seeds)
     print(json.dumps({k: v for k, v in s.items() if k != "curve"}))
     print(f"wrote {out}")

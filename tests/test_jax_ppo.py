@@ -85,6 +85,16 @@ def test_boolean_flags_refuse_what_is_not_true_or_false(capsys):
     assert "'maybe' is not true or false" in capsys.readouterr().err
 
 
+def test_command_line_refuses_a_bad_setting_with_its_reason(capsys):
+    with pytest.raises(SystemExit) as e:
+        jax_ppo.main(["--partner", "bc", "--steps", "10"])
+    assert e.value.code == 2
+    assert "partner 'bc' is invalid; valid: self, bc-human" in capsys.readouterr().err
+    with pytest.raises(SystemExit):  # the kitchen's cooking rules, checked before training
+        jax_ppo.main(["--partner", "bc-human", "--steps", "10"])
+    assert "--old-dynamics true" in capsys.readouterr().err
+
+
 @pytest.mark.slow
 def test_short_training_run_with_belief_channels(tmp_path):
     """A policy fed its belief channels trains on the JAX env, plays self-play and cross-play
