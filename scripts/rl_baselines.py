@@ -44,13 +44,13 @@ PO_LAYOUT = "cramped_room"
 PO_MORE = {"counter_circuit_o_1order": {
     "steps": 3_000_000, "seeds": (0, 1, 2, 3, 4),
     "cells": (("full", "strict", "ff"), ("V3", "strict", "ff"), ("V3", "strict", "ff-belief"),
-              ("full", "strict", "ff-belief")),
+              ("full", "strict", "ff-belief"), ("V3", "strict", "gru")),
     "why": "Here only the question the table asks most directly: what V3 under `strict` costs "
            "a feed-forward policy and what belief channels win back, with the belief channels "
            "under the full view as their control (there they carry nothing the observation "
-           "does not show, so a gain there is not one of memory), five seeds each. The GRU (a "
-           "third of the feed-forward speed) and the other views and model did not fit the "
-           "cores' time at this kitchen's budget."}}
+           "does not show, so a gain there is not one of memory), five seeds each, and a GRU "
+           "policy at V3 (memory it learns). The GRU under the full view and the other views "
+           "and model did not fit the cores' time at this kitchen's budget."}}
 POLICY_NAMES = {"ff": "feed-forward", "gru": "GRU", "ff-belief": "feed-forward + belief"}
 #: The classic table's budget by default: env steps per seed and the seeds.
 STEPS, SEEDS = 1_000_000, [0, 1, 2, 3, 4]
@@ -299,7 +299,7 @@ def _po_figure(po: dict, layout: str) -> str:
     labels, x, labelled = [], 0, set()
     for view in dict.fromkeys(k[0] for k in po):
         for model in dict.fromkeys(k[1] for k in po):
-            for k, policy in enumerate(dict.fromkeys(key[2] for key in po)):
+            for k, policy in enumerate(POLICY_NAMES):  # one colour per policy
                 if (view, model, policy) not in po:
                     continue
                 values = po[view, model, policy]["self_play"]
@@ -311,7 +311,7 @@ def _po_figure(po: dict, layout: str) -> str:
                 labelled.add(policy)
             labels.append(f"{view}\n{model}")
             x += 1
-    shift = 0.14 * (len({key[2] for key in po}) - 1)
+    shift = 0.14 * (len(POLICY_NAMES) - 1)
     ax.set_xticks(np.arange(len(labels)) + shift, labels, fontsize=8)
     ax.set_ylabel("sparse return per episode")
     n = sorted({len(r["self_play"]) for r in po.values()})
@@ -546,7 +546,7 @@ def write(args, cls: dict, po_tables: dict, seeds: list[int], po_seeds: list[int
 
 def _po_section(po: dict, layout: str, args) -> list[str]:
     """The markdown of one kitchen's partial-observability table."""
-    policies = list(dict.fromkeys(k[2] for k in po))
+    policies = [p for p in POLICY_NAMES if any(k[2] == p for k in po)]
     steps = "/".join(f"{s:,.0f}" for s in sorted({r["steps"] for r in po.values()}))
     lines = [
         f"## What partial observability costs ({layout}, 2019 rules)",
