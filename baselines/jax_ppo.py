@@ -428,11 +428,11 @@ def _bc_net(env: JaxEnv) -> tuple[jax.Array, ...]:
     from agents.bc import checkpoint_path, load_net
 
     net = load_net(checkpoint_path(env.layout))
-    if net.kitchen == env.layout.name and net.auto_cook and not env.layout.auto_cook:
-        raise ObservationError(f"bc-human of {net.kitchen!r} learned the 2019 cooking rules "
-                               "(cooking starts by itself at 3 ingredients); train beside it "
-                               "with old_dynamics=True (--old-dynamics true)")
-    net.check_layout(env.layout)
+    try:
+        net.check_layout(env.layout)
+    except ObservationError as e:  # the trainer's name for the 2019 rules
+        hint = " (old_dynamics=True, --old-dynamics true)" if net.auto_cook else ""
+        raise ObservationError(f"{e}{hint}") from e
     if net.n_features != int(np.prod(env.obs_shape)):
         raise OvercookedPOError(f"bc-human of {net.kitchen!r} reads {net.n_features} features; "
                                 f"this env gives {int(np.prod(env.obs_shape))}")
@@ -751,16 +751,12 @@ def main(argv: list[str] | None = None) -> int:
     ap = _parser()
     args = ap.parse_args(argv)
     kw = {f.name: getattr(args, f.name) for f in dataclasses.fields(Config)}
-    try:
+    try:  # a bad setting, kitchen or partner (refused before training): usage, reason, exit 2
         cfg = Config(**kw)
-    except OvercookedPOError as e:  # a setting out of range: usage and the reason, exit 2
-        ap.error(str(e))
-    out = args.out or Path("runs") / f"jax_{cfg.algo}_{cfg.policy}_{cfg.layout}_s{cfg.seed}"
-    try:
-        Trainer(cfg)  # the kitchen, its partner and its rules, checked before any training
+        out = args.out or Path("runs") / f"jax_{cfg.algo}_{cfg.policy}_{cfg.layout}_s{cfg.seed}"
+        s = train(cfg, out, seeds=args.seeds)
     except OvercookedPOError as e:
         ap.error(str(e))
-    s = train(cfg, out, seeds=args.seeds)
     print(json.dumps({k: v for k, v in s.items() if k != "curve"}))
     print(f"wrote {out}")
     return 0

@@ -183,10 +183,10 @@ def beside_bc(cls: dict) -> list[str]:
              if len(sp) > 1 and np.std(sp) + np.std(bc) > 0 else 1.0)
         rows.append((kitchen, float(bc.mean() - sp.mean()), p))
     holm = multipletests([r[2] for r in rows], method="holm")[1]
-    better = [f"{k} ({d:+.1f}, Holm p = {_p_below(q)})"
-              for (k, d, _), q in zip(rows, holm, strict=True) if q < 0.05 and d > 0]
-    worse = [f"{k} ({d:+.1f}, Holm p = {_p_below(q)})"
-             for (k, d, _), q in zip(rows, holm, strict=True) if q < 0.05 and d < 0]
+    found = [(d, f"{k} ({d:+.1f}, Holm p = {_p_below(q)})")
+             for (k, d, _), q in zip(rows, holm, strict=True) if q < 0.05]
+    better = [text for d, text in found if d > 0]
+    worse = [text for d, text in found if d < 0]
     return [
         f"- Beside `bc-human` (both seats), PPO_BC against self-play PPO ({len(rows)} "
         "kitchens, Welch's t over seeds, Holm): "
