@@ -4,13 +4,19 @@
     python benchmarks/compare_jaxmarl.py --sizes 1024 --rounds 5 --jaxmarl-python PATH
 
 An env-step is one tick of one game of cramped_room with both agents' observations computed,
-uniform random joint actions, episodes of 400 ticks restarted as they end. Three contenders:
+uniform random joint actions, episodes of 400 ticks restarted as they end. Four contenders:
 
 - ``jaxmarl``: ``jaxmarl.make("overcooked")`` (full view, 26 channels), ``jax.jit`` of a
   ``jax.lax.scan`` over ``jax.vmap(env.step)`` (its own autoreset), actions drawn inside;
 - ``jax``: ``overcooked_po.jax.make("cramped_room", views="full")`` the same way;
 - ``numpy``: ``OvercookedPOVectorParallelEnv(N, "cramped_room", views="full")``: ``step`` in a
-  Python loop (both agents' grid observations, autoreset), actions drawn first.
+  Python loop (both agents' grid observations, autoreset), actions drawn first; its engine
+  runs the compiled kernels (``backend="numba"``, the ``fast`` extra);
+- ``numpy-arrays``: the same env on the engine's array code only (``backend="numpy"``).
+
+Before every round the driver also times a fixed pure-Python loop (``machine``): this speed
+of the machine itself swings by up to 2x from minute to minute on shared machines, and every
+contender's wall-time figure swings with it; the ratios, measured in the same round, hold.
 
 The JAX scans sum every observation into a checksum so that no observation is optimised away.
 Each contender runs in its own worker process (JaxMARL in its own virtual environment,
@@ -118,7 +124,7 @@ def _worker_jax():
     return _jax_runner(make_env, jnp.sum, jnp.sum, 2)
 
 
-def _worker_numpy():
+def _worker_numpy(backend: str = "numba"):
     import numpy as np
 
     from overcooked_po.vector import OvercookedPOVectorParallelEnv
@@ -128,7 +134,7 @@ def _worker_numpy():
     def time_it(n, ticks):
         if n not in envs:
             envs[n] = OvercookedPOVectorParallelEnv(n, "cramped_room", views="full",
-                                                    horizon=HORIZON)
+                                                    horizon=HORIZON, backend=backend)
             envs[n].reset(seed=0)
             for a in np.random.default_rng(0).integers(0, 6, (50, 2, n)):
                 envs[n].step({"agent_0": a[0], "agent_1": a[1]})  # warm up
@@ -142,8 +148,22 @@ def _worker_numpy():
     return time_it
 
 
+def _worker_numpy_arrays():
+    return _worker_numpy("numpy")
+
+
+def machine_speed(loops: int = 2_000_000) -> float:
+    """Iterations per second of a fixed pure-Python loop: how fast the machine runs now."""
+    t0 = time.perf_counter()
+    total = 0
+    for i in range(loops):
+        total += i
+    return loops / (time.perf_counter() - t0)
+
+
 _MARK = "@result "
-WORKERS = {"jaxmarl": _worker_jaxmarl, "jax": _worker_jax, "numpy": _worker_numpy}
+WORKERS = {"jaxmarl": _worker_jaxmarl, "jax": _worker_jax, "numpy": _worker_numpy,
+           "numpy-arrays": _worker_numpy_arrays}
 
 
 def serve(kind: str) -> None:
@@ -231,18 +251,23 @@ def main(argv: list[str] | None = None) -> int:
     workers = [Worker(k, pythons.get(k, sys.executable)) for k in args.only]
     print(f"load average before: {os.getloadavg()}; cpus: {os.cpu_count()}")
     results: dict[tuple[str, int], list[tuple[float, float]]] = {}
+    speeds = []
     try:
         for n in args.sizes:
             ticks = _ticks(n, args.seconds)
             for w in workers:  # compile and warm up outside the timed rounds
                 w.rate(n, ticks)
             for _ in range(args.rounds):
+                speeds.append(machine_speed())
                 for w in workers:
                     results.setdefault((w.kind, n), []).append(w.rate(n, ticks))
     finally:
         for w in workers:
             w.close()
     print(f"load average after: {os.getloadavg()}")
+    print(f"machine speed (a pure-Python loop, M iterations/s) over the rounds: median "
+          f"{statistics.median(speeds) / 1e6:.1f}, min {min(speeds) / 1e6:.1f}, max "
+          f"{max(speeds) / 1e6:.1f}")
     kinds = [w.kind for w in workers]
     for j, what in enumerate(("env-steps per second of wall time",
                               "env-steps per CPU-second (the process's threads together)")):

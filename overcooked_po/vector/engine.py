@@ -22,8 +22,10 @@ through ``step``, ``reset`` and ``set_state``.
 
 from __future__ import annotations
 
+import math
 import os
 from collections.abc import Mapping, Sequence
+from concurrent.futures import ThreadPoolExecutor
 from typing import Any, NamedTuple
 
 import numpy as np
@@ -44,6 +46,7 @@ from ..visibility import (
     ViewLike,
     mask_table,
 )
+from . import kernels
 
 KINDS = (None, "onion", "tomato", "dish", "soup")
 NONE, ONION, TOMATO, DISH, SOUP = range(5)
@@ -59,6 +62,23 @@ assert EVENT_KINDS == ("pickup", "drop", "potted", "cook_start", "ready", "plate
 INTERACT = 5
 #: Largest view-mask table (bytes) built per view: 144 * floor cells * cells.
 MASK_BUDGET = 256 * 2**20
+#: ``backend`` values of :class:`VectorEngine`.
+BACKENDS = ("auto", "numba", "numpy")
+#: Compiled observations of this many bytes or more are written by several threads ...
+THREAD_BYTES = 8 * 2**20
+#: ... at most this many (the CPUs this process may use, up to 4).
+THREADS = min(4, len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity")
+              else os.cpu_count() or 1)
+_POOL: tuple[int, ThreadPoolExecutor] | None = None
+
+
+def _pool() -> ThreadPoolExecutor:
+    """The threads of the compiled observations, made anew in a forked child (whose copy
+    of the parent's pool has no threads)."""
+    global _POOL
+    if _POOL is None or _POOL[0] != os.getpid():
+        _POOL = os.getpid(), ThreadPoolExecutor(THREADS, thread_name_prefix="observe")
+    return _POOL[1]
 
 
 #: Object channel (counted from ``onions_in_pot``) of each non-soup kind code.
@@ -89,7 +109,10 @@ class VectorEngine:
     :meth:`observe` (a dict ``agent_<k>`` -> view, one view for all, or None for ``"D4"``).
     ``observation``: the observation model of every agent's :meth:`observe`
     (docs/rules.md#observation-models; ``"paper"``, ``"strict"``, parts or an ``ObservationModel``;
-    default ``"paper"``).
+    default ``"paper"``). ``backend``: ``"numba"`` runs the tick and the grid observations as
+    compiled loops over games (:mod:`overcooked_po.vector.kernels`, the ``fast`` extra; a tick
+    that asks for event lists still runs the numpy code), ``"numpy"`` as array operations
+    only, ``"auto"`` (default) numba where it is installed. Both give the same games.
     All games start from the layout's start state.
     """
 
@@ -100,7 +123,14 @@ class VectorEngine:
         horizon: int | None = None,
         views: Mapping[str, ViewLike] | ViewLike | None = None,
         observation: ObservationLike = "paper",
+        backend: str = "auto",
     ) -> None:
+        if backend not in BACKENDS:
+            raise LayoutError(f"backend {backend!r} is not one of {list(BACKENDS)}")
+        if backend == "numba" and not kernels.available():
+            raise LayoutError('backend "numba" needs numba: pip install "overcooked_po[fast]"')
+        #: ``"numba"`` or ``"numpy"``: the code that runs the tick and the grid observations.
+        self.backend: str = "numba" if backend != "numpy" and kernels.available() else "numpy"
         self.observation: ObservationModel = ObservationModel.parse(observation)
         base = load(layout)
         if horizon is not None:
@@ -180,6 +210,7 @@ class VectorEngine:
         self._finite_ingredients = not (dispensed & {"onion", "tomato"})
         self._finite_dishes = "dish" not in dispensed
         self._per_soup = k if layout.auto_cook else 1
+        self._rules = np.array([self._dish_rule, layout.auto_cook, k], np.int64)
         # grid encoding
         n = self.n_players
         self.channels = grid_channel_names(n)
@@ -191,10 +222,13 @@ class VectorEngine:
         self._base = np.zeros((self._var, c), np.float32)
         self._base[5 * n : self._var] = template
         self._max_time = longest_cook_time(layout)
+        self._rewards = np.array([self._placement, self._dish_reward, self._soup_reward,
+                                  self._max_time], np.float64)
+        self._every = np.arange(self.n_games)
         #: offsets of the pot cells in each of the 9 object channels (flat ``channel * c + cell``)
         self._pot_offsets = (np.arange(9)[:, None] * c + self._pots).reshape(-1)
-        self._ranks = [np.array([0 if j == i else 1 + j - (j > i) for j in range(n)], np.int64)
-                       for i in range(n)]
+        self._ranks = np.array([[0 if j == i else 1 + j - (j > i) for j in range(n)]
+                                for i in range(n)], np.int64)
 
     def set_views(self, views: Mapping[str, ViewLike] | ViewLike | None) -> None:
         """Set each agent's view for :meth:`observe` (a dict ``agent_<k>`` -> view, one view
@@ -231,8 +265,12 @@ class VectorEngine:
                 # the mask once per object channel, to mask the object layer in one product
                 cache[v] = np.tile(m, (1, 1, 9))
             masks.append(cache[v])
+        unique = list(cache)
         self.views: list[View] = parsed
         self._masks = masks
+        # the distinct tables stacked, and each agent's, for the compiled observations
+        self._mask_stack = np.stack([cache[v].reshape(4 * c, 9 * c) for v in unique])
+        self._view_of = np.array([unique.index(v) for v in parsed], np.int64)
 
     def _records(self, state: GameState) -> tuple[np.ndarray, ...]:
         """``(pos, ori, held, grid, timestep, next_id)`` of one scalar state."""
@@ -250,9 +288,9 @@ class VectorEngine:
 
     # -- states ---------------------------------------------------------------------------------
     def _games(self, games: Any) -> np.ndarray:
-        """Game indices from None (all), a bool mask of length n_games, or indices."""
+        """Game indices (int64) from None (all), a bool mask of length n_games, or indices."""
         if games is None:
-            return np.arange(self.n_games)
+            return self._every
         a = np.asarray(games)
         if a.dtype == bool:
             if a.shape != (self.n_games,):
@@ -340,6 +378,14 @@ class VectorEngine:
         sparse = np.zeros((n, p), np.float64)
         shaped = np.zeros((n, p), np.float64)
         counts = np.zeros((n, 7), np.int64)
+        if self.backend == "numba" and not events:
+            kernels.compiled().tick(
+                np.ascontiguousarray(a), self.pos, self.ori, self.held, self.grid, self.timestep,
+                self.next_id, self._layer, sparse, shaped, counts, self._faced, self._moves,
+                self._terrain, self._dispensed, self._pots, self._values, self._times,
+                self._rules, self._rewards)
+            self._version += 1
+            return StepResult(sparse, shaped, counts, None)
         log: list | None = [] if events else None
         interact = a == INTERACT
         if interact.any():
@@ -674,7 +720,7 @@ class VectorEngine:
         memory, a large part of the cost at large N."""
         if not 0 <= agent < self.n_players:
             raise ActionError(f"agent {agent!r} is not an index 0..{self.n_players - 1}")
-        idx = np.arange(self.n_games) if games is None else np.asarray(games)
+        idx = self._games(games)
         n, c, p, var = idx.size, self.n_cells, self.n_players, self._var
         shape = (n, self.n_channels, self.height, self.width)
         if out is None:
@@ -686,9 +732,13 @@ class VectorEngine:
             )
         else:
             out = out.reshape(n, self.n_channels, c)
+        if self.backend == "numba":
+            self._compiled_observe(np.array([agent], np.int64), idx, out.reshape(1, n, -1))
+            return out.reshape(shape)
+        model = self.observation
+        filter_held = model is not PAPER and (model.hides_agents or model.hides_held)
         pos, ori = self.pos[idx], self.ori[idx]
         mask = self._masks[agent][pos[:, agent], ori[:, agent]]  # (n, 9 * cells)
-        model = self.observation
         objects_mask = mask
         if model.pots_always and self._pots.size:
             objects_mask = mask.copy()
@@ -705,7 +755,7 @@ class VectorEngine:
         every = np.arange(n)[:, None]
         cells = np.concatenate((rank * c + pos, (p + 4 * rank + ori) * c + pos), axis=1)
         rows, offsets, values = self._held_entries(None if games is None else idx)
-        if model is PAPER or not (model.hides_agents or model.hides_held):
+        if not filter_held:
             flat[every, cells] = 1
             flat[rows, offsets] = values
             return out.reshape(shape)
@@ -720,6 +770,49 @@ class VectorEngine:
         shown = (holder == pos[rows, agent]) | (mask[rows, holder] > 0)
         flat[rows[shown], offsets[shown]] = values[shown]
         return out.reshape(shape)
+
+    def observe_all(self, games: Any = None, out: np.ndarray | None = None) -> np.ndarray:
+        """Every agent's grid observations of ``games`` (None: all): float32 ``(agents, games,
+        channels, height, width)``, ``[k]`` equal to :meth:`observe` of agent k; ``out``: an
+        array of that shape to fill, as in :meth:`observe`."""
+        idx = self._games(games)
+        p, n = self.n_players, idx.size
+        shape = (p, n, self.n_channels, self.height, self.width)
+        if out is None:
+            out = fresh(shape)
+        elif out.shape != shape or out.dtype != np.float32 or not out.flags.c_contiguous:
+            raise ObservationError(
+                f"out must be a C-contiguous float32 array of shape {shape}, got {out.dtype} "
+                f"{out.shape}"
+            )
+        if self.backend == "numba":
+            self._compiled_observe(np.arange(p), idx, out.reshape(p, n, -1))
+        else:
+            for k in range(p):
+                self.observe(k, idx, out=out[k])
+        return out
+
+    def _compiled_observe(self, agents: np.ndarray, idx: np.ndarray, out: np.ndarray) -> None:
+        """The compiled observations into ``out`` ``(agents, games, channels * cells)``; a block of
+        :data:`THREAD_BYTES` or more is cut by games among :data:`THREADS` threads (the
+        kernel releases the GIL), since one core cannot write such a block at full speed."""
+        model = self.observation
+        filter_held = model is not PAPER and (model.hides_agents or model.hides_held)
+        state = (self.pos, self.ori, self.held, self.timestep,
+                 self._layer.reshape(self.n_games, -1), self._mask_stack, self._view_of,
+                 self._base.reshape(-1), self._pots, self._ranks, _HELD_CHANNEL,
+                 self.horizon - URGENCY_TICKS, model.pots_always, filter_held,
+                 filter_held and model.hides_agents)
+        observe = kernels.compiled().observe
+        parts = min(THREADS, out.nbytes // THREAD_BYTES, idx.size)
+        if parts < 2:
+            observe(agents, idx, *state, out)
+            return
+        cuts = np.linspace(0, idx.size, parts + 1).astype(int)
+        jobs = [_pool().submit(observe, agents, idx[lo:hi], *state, out[:, lo:hi])
+                for lo, hi in zip(cuts[:-1], cuts[1:], strict=True)]
+        for job in jobs:
+            job.result()
 
     @property
     def nbytes(self) -> int:
@@ -783,7 +876,7 @@ def fresh(shape: tuple[int, ...]) -> np.ndarray:
     """A new float32 array. Between 128 KiB and 4 MiB it is cut from a 4 MiB block: numpy asks
     the kernel for huge pages from 4 MiB on, and fresh small pages cost far more (page faults
     and unmapping on every tick) than the unused part of the block."""
-    size = int(np.prod(shape))
+    size = math.prod(shape)
     if _SMALL <= 4 * size < _HUGE:
         return np.empty(_HUGE // 4, np.float32)[:size].reshape(shape)
     return np.empty(shape, np.float32)

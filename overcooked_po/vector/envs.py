@@ -40,7 +40,7 @@ from ..envs.encoding import GridEncoder
 from ..envs.features import feature_space
 from ..envs.parallel import check_seed
 from ..visibility import USER_VIEW, ObservationLike, View, ViewLike
-from .engine import VectorEngine, fresh
+from .engine import VectorEngine
 from .features import featurize_batch
 from .masks import legal_actions
 from .partners import BatchPartner, make_partner
@@ -181,6 +181,8 @@ class OvercookedPOVectorEnv(VectorEnv):
         partner_kwargs: keyword arguments for a partner given by name or class.
         obs_type: ``"grid"`` (default) or ``"features"`` (the learner's; partners that
             observe get grids).
+        backend: the engine's code, ``"auto"`` (default), ``"numba"`` or ``"numpy"``
+            (:class:`~overcooked_po.vector.VectorEngine`); the same games either way.
     """
 
     metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": []}
@@ -199,10 +201,11 @@ class OvercookedPOVectorEnv(VectorEnv):
         partner_kwargs: Mapping[str, Any] | None = None,
         observation: ObservationLike = "paper",
         obs_type: str = "grid",
+        backend: str = "auto",
     ) -> None:
         n = _num_envs(num_envs)
         mode = _mode(autoreset_mode)
-        engine = VectorEngine(layout, n, horizon, observation=observation)
+        engine = VectorEngine(layout, n, horizon, observation=observation, backend=backend)
         p = engine.n_players
         if p < 2:
             raise LayoutError(
@@ -377,7 +380,7 @@ class OvercookedPOVectorParallelEnv:
     module docstring says; agents never leave ``agents``.
 
     Arguments: ``num_envs``, ``layout``, ``views`` (as ``parallel_env``), ``horizon``,
-    ``line_of_sight``, ``autoreset_mode``, ``observation``, ``obs_type`` (as
+    ``line_of_sight``, ``autoreset_mode``, ``observation``, ``obs_type``, ``backend`` (as
     :class:`OvercookedPOVectorEnv`; features are ``(num_envs, 96)`` for two players).
     """
 
@@ -393,10 +396,11 @@ class OvercookedPOVectorParallelEnv:
         autoreset_mode: Any = "next_step",
         observation: ObservationLike = "paper",
         obs_type: str = "grid",
+        backend: str = "auto",
     ) -> None:
         n = _num_envs(num_envs)
         mode = _mode(autoreset_mode)
-        engine = VectorEngine(layout, n, horizon, views, observation)
+        engine = VectorEngine(layout, n, horizon, views, observation, backend)
         if line_of_sight:
             engine.set_views(_with_los(engine.views))
         self.engine = engine
@@ -435,10 +439,8 @@ class OvercookedPOVectorParallelEnv:
         if self.obs_type == "features":
             return {a: featurize_batch(engine, i, games)
                     for i, a in enumerate(self.possible_agents)}
-        n = engine.n_games if games is None else len(games)
-        block = fresh((len(self.possible_agents), n, *self.observation_spaces["agent_0"].shape))
-        return {a: engine.observe(i, games, out=block[i])
-                for i, a in enumerate(self.possible_agents)}
+        block = engine.observe_all(games)
+        return {a: block[i] for i, a in enumerate(self.possible_agents)}
 
     def reset(
         self, seed: int | None = None, options: Mapping[str, Any] | None = None
@@ -465,14 +467,18 @@ class OvercookedPOVectorParallelEnv:
         joint = np.empty((self.num_envs, engine.n_players), np.int64)
         for i, agent in enumerate(self.possible_agents):
             a = np.asarray(actions[agent])
-            if a.shape != (self.num_envs,) or a.dtype.kind not in "iu" or (
-                ((a < 0) | (a >= N_ACTIONS)).any()
-            ):
+            if a.shape != (self.num_envs,) or a.dtype.kind not in "iu":
                 raise ActionError(
                     f"actions[{agent!r}] must be {self.num_envs} integers 0..5, got {a!r}"
                 )
             joint[:, i] = a
-        result, terminated, truncated, _ = self._batch.advance(joint)
+        try:  # the engine checks the values (and changes nothing when one is out of range)
+            result, terminated, truncated, _ = self._batch.advance(joint)
+        except ActionError:
+            agent = self.possible_agents[int(np.flatnonzero(
+                ((joint < 0) | (joint >= N_ACTIONS)).any(0))[0])]
+            raise ActionError(f"actions[{agent!r}] must be {self.num_envs} integers 0..5, got "
+                              f"{np.asarray(actions[agent])!r}") from None
         team = result.sparse.sum(1)
         agents = self.possible_agents
         infos = {a: _infos(result.sparse[:, i], result.shaped[:, i], result.event_counts)

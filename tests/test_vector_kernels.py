@@ -1,0 +1,175 @@
+"""The batched engine's compiled kernels (numba) against its numpy code, tick for tick.
+
+The numpy code is held to the scalar engine by tests/test_vector.py; here two engines, one per
+backend, take the same actions (the batched greedy cook in both seats, a fifth of its actions
+replaced by random ones, games restarted now and then) and must agree after every tick on every
+state array, reward, event count and observation.
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+
+import numpy as np
+import pytest
+
+from overcooked_po import layouts
+from overcooked_po.core import LayoutError, make_layout
+from overcooked_po.vector import OvercookedPOVectorParallelEnv, VectorEngine, engine, kernels
+from overcooked_po.vector.greedy import GreedyPartner
+
+pytestmark = pytest.mark.skipif(not kernels.available(), reason="numba is not installed")
+
+STATE = ("pos", "ori", "held", "grid", "timestep", "next_id", "_layer")
+MODELS = ("paper", "strict", {"agents": "in_view"}, {"held": "in_view", "pots": "always"})
+
+
+def _same(a: VectorEngine, b: VectorEngine, where: str) -> None:
+    for name in STATE:
+        assert np.array_equal(getattr(a, name), getattr(b, name)), f"{name} differs {where}"
+
+
+def _lockstep(layout, views, observation, n_games: int, ticks: int, seed: int) -> np.ndarray:
+    """Step a numpy and a numba engine side by side; returns the events by kind."""
+    ref = VectorEngine(layout, n_games, views=views, observation=observation, backend="numpy")
+    fast = VectorEngine(layout, n_games, views=views, observation=observation, backend="numba")
+    assert (ref.backend, fast.backend) == ("numpy", "numba")
+    rng = np.random.default_rng(seed)
+    cooks = [GreedyPartner(seed + k) for k in range(ref.n_players)]
+    totals = np.zeros(7, np.int64)
+    half = np.arange(0, n_games, 2)
+    for t in range(ticks):
+        joint = np.stack([c.act_batch(None, ref, k) for k, c in enumerate(cooks)], axis=1)
+        noise = rng.random(joint.shape) < 0.2
+        joint[noise] = rng.integers(0, 6, int(noise.sum()))
+        a, b = ref.step(joint), fast.step(joint)
+        for name in ("sparse", "shaped", "event_counts"):
+            assert np.array_equal(getattr(a, name), getattr(b, name)), f"{name} at tick {t}"
+        totals += a.event_counts.sum(0)
+        _same(ref, fast, f"at tick {t}")
+        assert np.array_equal(ref.observe_all(), fast.observe_all()), f"observations at {t}"
+        assert np.array_equal(ref.observe(1, half), fast.observe(1, half))
+        restart = rng.random(n_games) < 0.01
+        ref.reset(restart)
+        fast.reset(restart)
+    return totals
+
+
+@pytest.mark.parametrize("name", ["cramped_room", "counter_circuit_o_1order", "RSMM3"])
+def test_compiled_tick_and_observations_equal_numpy(name):
+    """Kitchens with dispensers and a study kitchen with items lying out: every state array,
+    reward, event count and both agents' observations, under the `strict` model."""
+    totals = _lockstep(name, {"agent_0": "V3", "agent_1": "D4+los"}, "strict", 8, 250, seed=1)
+    assert totals[[0, 1, 2]].min() > 0, totals  # pickups, drops and potting happened
+    if name != "RSMM3":
+        assert totals[6] > 0, totals  # soups were served
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("observation", MODELS, ids=str)
+@pytest.mark.parametrize("name", layouts.names())
+def test_compiled_equals_numpy_on_every_kitchen_and_model(name, observation):
+    """Every built-in kitchen under every combination of the observation model's parts."""
+    _lockstep(name, {"agent_0": "O4", "agent_1": "V5"}, observation, 12, 400, seed=2)
+
+
+def test_compiled_equals_numpy_on_rule_variants():
+    """Settings the built-in kitchens leave out: interact-to-cook against auto cook, tomatoes,
+    recipe values and times, shaping, three players and soups lying out or half cooked."""
+    rows = ["XXPXXPX", "O T  1X", "X   2 D", "X3    S", "XXoXdXX"]
+    start = (("soup", (2, 0), ("onion",), -1), ("soup", (5, 0), ("onion", "tomato"), -1),
+             ("soup", (0, 0), ("onion",), 0, 2))
+    variants = [
+        dict(recipe_values=[[["onion"], 4], [["onion", "tomato"], 9]],
+             recipe_times=[[["onion"], 2], [["tomato"], 3]], max_ingredients=4),
+        dict(auto_cook=True, onion_value=3, tomato_value=5, onion_time=2, tomato_time=1,
+             shaping={"PLACEMENT_IN_POT_REW": 1.5, "SOUP_PICKUP_REWARD": 2,
+                      "DISH_PICKUP_REWARD": 0.5}),
+    ]
+    for settings in variants:
+        layout = make_layout("variant", rows, horizon=120, start_items=start, **settings)
+        ref = VectorEngine(layout, 16, views="V3", observation="strict", backend="numpy")
+        fast = VectorEngine(layout, 16, views="V3", observation="strict", backend="numba")
+        rng = np.random.default_rng(3)
+        for t in range(300):
+            joint = rng.choice(6, size=(16, 3), p=[0.14, 0.14, 0.14, 0.14, 0.04, 0.4])
+            a, b = ref.step(joint), fast.step(joint)
+            assert np.array_equal(a.shaped, b.shaped) and np.array_equal(a.sparse, b.sparse)
+            assert np.array_equal(a.event_counts, b.event_counts)
+            _same(ref, fast, f"at tick {t}")
+            assert np.array_equal(ref.observe_all(), fast.observe_all())
+            if t % 97 == 96:
+                ref.reset()
+                fast.reset()
+
+
+def test_threaded_observations_equal_one_thread(monkeypatch):
+    """A block cut among threads (forced here with a 1-byte threshold) is the one-thread
+    block, for all games and for a subset in any order."""
+    fast = VectorEngine("cramped_room", 64, views="V3", observation="strict", backend="numba")
+    rng = np.random.default_rng(0)
+    for _ in range(60):
+        fast.step(rng.integers(0, 6, (64, 2)))
+    games = rng.permutation(64)[:37]
+    whole, part = fast.observe_all(), fast.observe_all(games)
+    monkeypatch.setattr(engine, "THREADS", 3)
+    monkeypatch.setattr(engine, "THREAD_BYTES", 1)
+    assert np.array_equal(fast.observe_all(), whole)
+    assert np.array_equal(fast.observe_all(games), part)
+    assert np.array_equal(fast.observe(0, games), part[0])
+
+
+def _observe_in_child(conn) -> None:
+    fast = VectorEngine("cramped_room", 8, backend="numba")
+    conn.send(fast.observe_all().sum())
+
+
+def test_threaded_observations_work_in_a_forked_child(monkeypatch):
+    """The observation threads are made anew in a forked child: it does not wait forever
+    on the parent's pool."""
+    monkeypatch.setattr(engine, "THREAD_BYTES", 1)
+    monkeypatch.setattr(engine, "THREADS", 2)
+    expected = VectorEngine("cramped_room", 8, backend="numba").observe_all().sum()
+    ctx = multiprocessing.get_context("fork")
+    parent, child = ctx.Pipe()
+    proc = ctx.Process(target=_observe_in_child, args=(child,))
+    proc.start()
+    try:
+        assert parent.poll(120), "the child hung"
+        assert parent.recv() == expected
+    finally:
+        proc.join(10)
+        proc.kill()
+
+
+def test_backend_choice_is_checked(monkeypatch):
+    """An unknown backend names the valid ones; asking for numba without it says how to get
+    it; ``auto`` falls back to numpy."""
+    with pytest.raises(LayoutError, match=r"backend 'jax' is not one of \['auto', 'numba'"):
+        VectorEngine("cramped_room", 2, backend="jax")
+    monkeypatch.setattr(kernels, "available", lambda: False)
+    with pytest.raises(LayoutError, match=r"overcooked_po\[fast\]"):
+        VectorEngine("cramped_room", 2, backend="numba")
+    assert VectorEngine("cramped_room", 2).backend == "numpy"
+
+
+def test_bad_game_indices_are_refused_before_the_compiled_code():
+    """Out-of-range game indices raise a package error (the compiled code reads no memory
+    outside the arrays)."""
+    fast = VectorEngine("cramped_room", 4, backend="numba")
+    with pytest.raises(Exception, match="game index 9 is not in 0..3"):
+        fast.observe(0, [1, 9])
+    with pytest.raises(Exception, match="game index -1"):
+        fast.observe_all([-1])
+
+
+def test_parallel_env_observations_from_the_compiled_code():
+    """The self-play vector env on the compiled engine: each agent's block is that agent's
+    observation of every game, and a bad action still names the agent."""
+    env = OvercookedPOVectorParallelEnv(4, "cramped_room", views="V3")
+    assert env.engine.backend == "numba"
+    obs, _ = env.reset(seed=0)
+    for k, agent in enumerate(env.possible_agents):
+        assert np.array_equal(obs[agent], env.engine.observe(k))
+    with pytest.raises(Exception, match="actions\\['agent_1'\\] must be 4 integers 0..5"):
+        env.step({"agent_0": np.zeros(4, int), "agent_1": np.array([0, 1, 6, 2])})
