@@ -103,20 +103,27 @@ def test_compiled_equals_numpy_on_rule_variants():
                 fast.reset()
 
 
-def test_threaded_observations_equal_one_thread(monkeypatch):
-    """A block cut among threads (forced here with a 1-byte threshold) is the one-thread
-    block, for all games and for a subset in any order."""
+def test_threaded_tick_and_observations_equal_one_thread(monkeypatch):
+    """Ticks and observation blocks cut among threads (forced here with thresholds of 8
+    games and 1 byte) are those of the numpy code, for all games and for a subset in any
+    order."""
+    ref = VectorEngine("cramped_room", 64, views="V3", observation="strict", backend="numpy")
     fast = VectorEngine("cramped_room", 64, views="V3", observation="strict", backend="numba")
-    rng = np.random.default_rng(0)
-    for _ in range(60):
-        fast.step(rng.integers(0, 6, (64, 2)))
-    games = rng.permutation(64)[:37]
-    whole, part = fast.observe_all(), fast.observe_all(games)
     monkeypatch.setattr(engine, "THREADS", 3)
+    monkeypatch.setattr(engine, "THREAD_GAMES", 8)
     monkeypatch.setattr(engine, "THREAD_BYTES", 1)
-    assert np.array_equal(fast.observe_all(), whole)
-    assert np.array_equal(fast.observe_all(games), part)
-    assert np.array_equal(fast.observe(0, games), part[0])
+    rng = np.random.default_rng(0)
+    cook = GreedyPartner(0)
+    for t in range(120):
+        joint = np.stack([cook.act_batch(None, ref, 0), rng.integers(0, 6, 64)], axis=1)
+        a, b = ref.step(joint), fast.step(joint)
+        assert np.array_equal(a.shaped, b.shaped) and np.array_equal(a.event_counts,
+                                                                     b.event_counts)
+        _same(ref, fast, f"at tick {t}")
+    games = rng.permutation(64)[:37]
+    assert np.array_equal(fast.observe_all(), ref.observe_all())
+    assert np.array_equal(fast.observe_all(games), ref.observe_all(games))
+    assert np.array_equal(fast.observe(0, games), ref.observe(0, games))
 
 
 def _observe_in_child(conn) -> None:

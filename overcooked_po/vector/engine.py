@@ -64,21 +64,32 @@ INTERACT = 5
 MASK_BUDGET = 256 * 2**20
 #: ``backend`` values of :class:`VectorEngine`.
 BACKENDS = ("auto", "numba", "numpy")
-#: Compiled observations of this many bytes or more are written by several threads ...
-THREAD_BYTES = 8 * 2**20
-#: ... at most this many (the CPUs this process may use, up to 4).
+#: The compiled code cuts its work by games among threads (it releases the GIL), one part
+#: per this many bytes of observations or this many games of a tick ...
+THREAD_BYTES, THREAD_GAMES = 8 * 2**20, 1024
+#: ... into at most this many parts (the CPUs this process may use, up to 4).
 THREADS = min(4, len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity")
               else os.cpu_count() or 1)
 _POOL: tuple[int, ThreadPoolExecutor] | None = None
 
 
-def _pool() -> ThreadPoolExecutor:
-    """The threads of the compiled observations, made anew in a forked child (whose copy
-    of the parent's pool has no threads)."""
+def _in_parts(run: Any, size: int, parts: int) -> None:
+    """``run(lo, hi)`` over ``parts`` consecutive slices of ``range(size)`` at once: the
+    last in this thread, the others in a pool made anew in a forked child (whose copy of
+    the parent's pool has no threads)."""
     global _POOL
+    if parts < 2:
+        run(0, size)
+        return
     if _POOL is None or _POOL[0] != os.getpid():
-        _POOL = os.getpid(), ThreadPoolExecutor(THREADS, thread_name_prefix="observe")
-    return _POOL[1]
+        _POOL = os.getpid(), ThreadPoolExecutor(THREADS - 1, thread_name_prefix="engine")
+    cuts = np.linspace(0, size, parts + 1).astype(int).tolist()
+    jobs = [_POOL[1].submit(run, lo, hi) for lo, hi in zip(cuts[:-2], cuts[1:-1], strict=True)]
+    try:
+        run(cuts[-2], cuts[-1])
+    finally:
+        for job in jobs:
+            job.result()
 
 
 #: Object channel (counted from ``onions_in_pot``) of each non-soup kind code.
@@ -379,11 +390,16 @@ class VectorEngine:
         shaped = np.zeros((n, p), np.float64)
         counts = np.zeros((n, 7), np.int64)
         if self.backend == "numba" and not events:
-            kernels.compiled().tick(
-                np.ascontiguousarray(a), self.pos, self.ori, self.held, self.grid, self.timestep,
-                self.next_id, self._layer, sparse, shaped, counts, self._faced, self._moves,
-                self._terrain, self._dispensed, self._pots, self._values, self._times,
-                self._rules, self._rewards)
+            tick, a = kernels.compiled().tick, np.ascontiguousarray(a)
+            tables = (self._faced, self._moves, self._terrain, self._dispensed, self._pots,
+                      self._values, self._times, self._rules, self._rewards)
+
+            def run(lo: int, hi: int) -> None:
+                tick(a[lo:hi], self.pos[lo:hi], self.ori[lo:hi], self.held[lo:hi],
+                     self.grid[lo:hi], self.timestep[lo:hi], self.next_id[lo:hi],
+                     self._layer[lo:hi], sparse[lo:hi], shaped[lo:hi], counts[lo:hi], *tables)
+
+            _in_parts(run, n, min(THREADS, n // THREAD_GAMES))
             self._version += 1
             return StepResult(sparse, shaped, counts, None)
         log: list | None = [] if events else None
@@ -804,15 +820,11 @@ class VectorEngine:
                  self.horizon - URGENCY_TICKS, model.pots_always, filter_held,
                  filter_held and model.hides_agents)
         observe = kernels.compiled().observe
-        parts = min(THREADS, out.nbytes // THREAD_BYTES, idx.size)
-        if parts < 2:
-            observe(agents, idx, *state, out)
+        if min(THREADS, out.nbytes // THREAD_BYTES, idx.size) < 2:
+            observe(agents, idx, *state, out)  # in one piece: one compiled signature less
             return
-        cuts = np.linspace(0, idx.size, parts + 1).astype(int)
-        jobs = [_pool().submit(observe, agents, idx[lo:hi], *state, out[:, lo:hi])
-                for lo, hi in zip(cuts[:-1], cuts[1:], strict=True)]
-        for job in jobs:
-            job.result()
+        _in_parts(lambda lo, hi: observe(agents, idx[lo:hi], *state, out[:, lo:hi]), idx.size,
+                  min(THREADS, out.nbytes // THREAD_BYTES, idx.size))
 
     @property
     def nbytes(self) -> int:
