@@ -8,7 +8,8 @@ state array, reward, event count and observation.
 
 from __future__ import annotations
 
-import multiprocessing
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -126,27 +127,31 @@ def test_threaded_tick_and_observations_equal_one_thread(monkeypatch):
     assert np.array_equal(fast.observe(0, games), ref.observe(0, games))
 
 
-def _observe_in_child(conn) -> None:
-    fast = VectorEngine("cramped_room", 8, backend="numba")
-    conn.send(fast.observe_all().sum())
+FORK_SCRIPT = """
+import multiprocessing, sys
+from overcooked_po.vector import VectorEngine, engine
+engine.THREADS, engine.THREAD_BYTES = 2, 1
+expected = VectorEngine("cramped_room", 8, backend="numba").observe_all().sum()  # makes the pool
+
+def child(conn):
+    conn.send(VectorEngine("cramped_room", 8, backend="numba").observe_all().sum())
+
+ctx = multiprocessing.get_context("fork")
+parent, end = ctx.Pipe()
+proc = ctx.Process(target=child, args=(end,))
+proc.start()
+ok = parent.poll(60) and parent.recv() == expected
+proc.kill()
+sys.exit(0 if ok else 1)
+"""
 
 
-def test_threaded_observations_work_in_a_forked_child(monkeypatch):
-    """The observation threads are made anew in a forked child: it does not wait forever
-    on the parent's pool."""
-    monkeypatch.setattr(engine, "THREAD_BYTES", 1)
-    monkeypatch.setattr(engine, "THREADS", 2)
-    expected = VectorEngine("cramped_room", 8, backend="numba").observe_all().sum()
-    ctx = multiprocessing.get_context("fork")
-    parent, child = ctx.Pipe()
-    proc = ctx.Process(target=_observe_in_child, args=(child,))
-    proc.start()
-    try:
-        assert parent.poll(120), "the child hung"
-        assert parent.recv() == expected
-    finally:
-        proc.join(10)
-        proc.kill()
+@pytest.mark.slow
+def test_threaded_observations_work_in_a_forked_child():
+    """The engine's threads are made anew in a forked child: it does not wait forever on
+    the parent's pool (in a fresh interpreter, with no other library's threads around)."""
+    done = subprocess.run([sys.executable, "-c", FORK_SCRIPT], timeout=300)
+    assert done.returncode == 0, "the forked child hung or observed something else"
 
 
 def test_backend_choice_is_checked(monkeypatch):
