@@ -174,6 +174,7 @@ class VectorEngine:
         self.next_id = np.empty(n, np.int64)
         # the object channels of the loose objects, kept up to date by every change
         self._layer = np.zeros((n, 9, c), np.float32)
+        self._flat_layer = self._layer.reshape(n, 9 * c)  # the same memory
         self._held_cache: tuple[int, tuple[np.ndarray, ...]] | None = None
         self._version = 0
         self._start = self._records(base.initial_state())
@@ -232,9 +233,12 @@ class VectorEngine:
         # the channels before the objects: players (zeros) and terrain
         self._base = np.zeros((self._var, c), np.float32)
         self._base[5 * n : self._var] = template
+        self._flat_base = self._base.reshape(-1)
         self._max_time = longest_cook_time(layout)
         self._rewards = np.array([self._placement, self._dish_reward, self._soup_reward,
                                   self._max_time], np.float64)
+        self._tick_tables = (self._faced, self._moves, self._terrain, self._dispensed,
+                             self._pots, self._values, self._times, self._rules, self._rewards)
         self._every = np.arange(self.n_games)
         #: offsets of the pot cells in each of the 9 object channels (flat ``channel * c + cell``)
         self._pot_offsets = (np.arange(9)[:, None] * c + self._pots).reshape(-1)
@@ -391,15 +395,19 @@ class VectorEngine:
         counts = np.zeros((n, 7), np.int64)
         if self.backend == "numba" and not events:
             tick, a = kernels.compiled().tick, np.ascontiguousarray(a)
-            tables = (self._faced, self._moves, self._terrain, self._dispensed, self._pots,
-                      self._values, self._times, self._rules, self._rewards)
+            tables = self._tick_tables
+            parts = min(THREADS, n // THREAD_GAMES)
+            if parts < 2:
+                tick(a, self.pos, self.ori, self.held, self.grid, self.timestep, self.next_id,
+                     self._layer, sparse, shaped, counts, *tables)
+            else:
+                def run(lo: int, hi: int) -> None:
+                    tick(a[lo:hi], self.pos[lo:hi], self.ori[lo:hi], self.held[lo:hi],
+                         self.grid[lo:hi], self.timestep[lo:hi], self.next_id[lo:hi],
+                         self._layer[lo:hi], sparse[lo:hi], shaped[lo:hi], counts[lo:hi],
+                         *tables)
 
-            def run(lo: int, hi: int) -> None:
-                tick(a[lo:hi], self.pos[lo:hi], self.ori[lo:hi], self.held[lo:hi],
-                     self.grid[lo:hi], self.timestep[lo:hi], self.next_id[lo:hi],
-                     self._layer[lo:hi], sparse[lo:hi], shaped[lo:hi], counts[lo:hi], *tables)
-
-            _in_parts(run, n, min(THREADS, n // THREAD_GAMES))
+                _in_parts(run, n, parts)
             self._version += 1
             return StepResult(sparse, shaped, counts, None)
         log: list | None = [] if events else None
@@ -814,10 +822,9 @@ class VectorEngine:
         kernel releases the GIL), since one core cannot write such a block at full speed."""
         model = self.observation
         filter_held = model is not PAPER and (model.hides_agents or model.hides_held)
-        state = (self.pos, self.ori, self.held, self.timestep,
-                 self._layer.reshape(self.n_games, -1), self._mask_stack, self._view_of,
-                 self._base.reshape(-1), self._pots, self._ranks, _HELD_CHANNEL,
-                 self.horizon - URGENCY_TICKS, model.pots_always, filter_held,
+        state = (self.pos, self.ori, self.held, self.timestep, self._flat_layer,
+                 self._mask_stack, self._view_of, self._flat_base, self._pots, self._ranks,
+                 _HELD_CHANNEL, self.horizon - URGENCY_TICKS, model.pots_always, filter_held,
                  filter_held and model.hides_agents)
         observe = kernels.compiled().observe
         if min(THREADS, out.nbytes // THREAD_BYTES, idx.size) < 2:

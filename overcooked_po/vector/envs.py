@@ -108,13 +108,14 @@ class _Batch:
         result = engine.step(joint)
         if self.mode is AutoresetMode.NEXT_STEP:
             restarted = self.pending
+            terminated, truncated = engine.terminated(), engine.truncated()
             if restarted.any():
                 engine.reset(restarted)
                 result.sparse[restarted] = 0
                 result.shaped[restarted] = 0
                 result.event_counts[restarted] = 0
-            terminated = engine.terminated() & ~restarted
-            truncated = engine.truncated() & ~restarted
+                terminated &= ~restarted
+                truncated &= ~restarted
             self.pending = terminated | truncated
             return result, terminated, truncated, restarted
         return result, engine.terminated(), engine.truncated(), np.zeros(engine.n_games, bool)
