@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 from overcooked_po import layouts
-from overcooked_po.core import LayoutError, make_layout
+from overcooked_po.core import LayoutError, OvercookedPOError, make_layout
 from overcooked_po.vector import OvercookedPOVectorParallelEnv, VectorEngine, engine, kernels
 from overcooked_po.vector.greedy import GreedyPartner
 
@@ -165,14 +165,17 @@ def test_backend_choice_is_checked(monkeypatch):
     assert VectorEngine("cramped_room", 2).backend == "numpy"
 
 
-def test_bad_game_indices_are_refused_before_the_compiled_code():
-    """Out-of-range game indices raise a package error (the compiled code reads no memory
-    outside the arrays)."""
+def test_bad_indices_are_refused_before_the_compiled_code():
+    """Out-of-range game indices and agents that are not indices raise a package error
+    (the compiled code reads no memory outside the arrays)."""
     fast = VectorEngine("cramped_room", 4, backend="numba")
-    with pytest.raises(Exception, match="game index 9 is not in 0..3"):
+    with pytest.raises(OvercookedPOError, match="game index 9 is not in 0..3"):
         fast.observe(0, [1, 9])
-    with pytest.raises(Exception, match="game index -1"):
+    with pytest.raises(OvercookedPOError, match="game index -1"):
         fast.observe_all([-1])
+    for agent in (2, -1, 0.5, True):
+        with pytest.raises(OvercookedPOError, match=f"agent {agent!r} is not an index 0..1"):
+            fast.observe(agent)
 
 
 def test_parallel_env_observations_from_the_compiled_code():
@@ -183,5 +186,5 @@ def test_parallel_env_observations_from_the_compiled_code():
     obs, _ = env.reset(seed=0)
     for k, agent in enumerate(env.possible_agents):
         assert np.array_equal(obs[agent], env.engine.observe(k))
-    with pytest.raises(Exception, match="actions\\['agent_1'\\] must be 4 integers 0..5"):
+    with pytest.raises(OvercookedPOError, match="actions\\['agent_1'\\] must be 4 integers 0..5"):
         env.step({"agent_0": np.zeros(4, int), "agent_1": np.array([0, 1, 6, 2])})

@@ -2,9 +2,10 @@
 
 Each game follows ``core.step`` exactly (docs/rules.md#game-rules): same interactions in player
 order, movement with collisions, cooking, object ids, events, sparse and shaped rewards. The state
-of all games
-lives in a few arrays; a tick is a fixed number of array operations whatever N is (a Python loop
-runs over players and pots, never over games).
+of all games lives in a few arrays. Two codes run the tick and the grid observations on them:
+numpy array operations (a fixed number a tick whatever N is; a Python loop runs over players and
+pots, never over games) and, where numba is installed, the compiled loops over games of
+:mod:`overcooked_po.vector.kernels` (the ``backend`` argument).
 
 State arrays (``n`` games, ``p`` players, ``c = height * width`` cells, cells flat ``y * w + x``):
 
@@ -742,7 +743,8 @@ class VectorEngine:
         that game. ``out``: a C-contiguous float32 array of that shape to fill (every value
         is written) instead of a fresh one; reusing memory saves the page faults of fresh
         memory, a large part of the cost at large N."""
-        if not 0 <= agent < self.n_players:
+        if isinstance(agent, bool) or not isinstance(agent, (int, np.integer)) or not (
+                0 <= agent < self.n_players):
             raise ActionError(f"agent {agent!r} is not an index 0..{self.n_players - 1}")
         idx = self._games(games)
         n, c, p, var = idx.size, self.n_cells, self.n_players, self._var

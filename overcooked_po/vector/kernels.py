@@ -1,8 +1,9 @@
 """Compiled kernels of :class:`~overcooked_po.vector.VectorEngine` (the ``fast`` extra, numba).
 
 The same tick and grid observations as the engine's numpy code, written as loops over games
-that numba compiles once per machine (cached beside this file): one call advances every game a
-tick, one call writes an agent's observations of every game. Numpy code pays a fixed cost per
+that numba compiles once per machine (cached beside this file, else in the user's cache
+folder): one call advances every game a tick, one call writes the grid observations of every
+agent asked for in every game. Numpy code pays a fixed cost per
 array operation whatever N is (about 300 of them a tick); these pay per game, so they are
 faster at every N. The engine uses them when numba is installed and no event lists are asked
 for (``VectorEngine(backend=...)``); ``tests/test_vector_kernels.py`` holds them equal to the
@@ -262,7 +263,12 @@ def compiled() -> SimpleNamespace:
     if _COMPILED is None:
         import numba
 
-        jit = numba.njit(cache=True, nogil=True)
+        def jit(fn):
+            try:
+                return numba.njit(cache=True, nogil=True)(fn)
+            except RuntimeError:  # no folder to cache in: compile in every process
+                return numba.njit(nogil=True)(fn)
+
         # the helpers first: the kernels call what these module names hold when compiled
         _empty, _write_channels, _pot = jit(_empty), jit(_write_channels), jit(_pot)
         _COMPILED = SimpleNamespace(tick=jit(_tick), observe=jit(_observe))
