@@ -36,6 +36,9 @@ from overcooked_po.envs.features import feature_size, featurize_all
 
 #: Where the shipped checkpoints are: ``bc_human_<kitchen>.npz``.
 CHECKPOINT_DIR = Path(str(files("overcooked_po").joinpath("data", "checkpoints")))
+#: The held-out human proxies: the same nets trained on the other half of the human games
+#: (Overcooked-AI's test trials, which the ``bc-human`` nets never saw), for evaluation.
+HELD_OUT_DIR = CHECKPOINT_DIR / "held_out"
 PREFIX = "bc_human_"
 _SEED_BOUND = 2**63
 _ARRAYS = ("W0", "b0", "W1", "b1", "W2", "b2")
@@ -48,13 +51,14 @@ def kitchens() -> list[str]:
     return sorted(p.name[len(PREFIX):-4] for p in CHECKPOINT_DIR.glob(f"{PREFIX}*.npz"))
 
 
-def checkpoint_path(layout: str | Layout) -> Path:
-    """The shipped checkpoint of a kitchen (a name or a Layout); RegistryError listing the
-    kitchens with one otherwise."""
+def checkpoint_path(layout: str | Layout, held_out: bool = False) -> Path:
+    """The shipped checkpoint of a kitchen (a name or a Layout; ``held_out``: its held-out
+    human proxy, :data:`HELD_OUT_DIR`); RegistryError listing the kitchens with one
+    otherwise."""
     name = layout.name if isinstance(layout, Layout) else layout
     if not isinstance(name, str):
         raise RegistryError(f"bc-human: layout {show(layout)} is not a kitchen name or Layout")
-    path = CHECKPOINT_DIR / f"{PREFIX}{name}.npz"
+    path = (HELD_OUT_DIR if held_out else CHECKPOINT_DIR) / f"{PREFIX}{name}.npz"
     if not path.is_file():
         raise RegistryError(f"bc-human has no checkpoint for kitchen {name!r}; kitchens with "
                             f"one: {', '.join(kitchens())}")

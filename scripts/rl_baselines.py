@@ -58,7 +58,9 @@ POLICY_NAMES = {"ff": "feed-forward", "gru": "GRU", "ff-belief": "feed-forward +
 STEPS, SEEDS = 1_000_000, [0, 1, 2, 3, 4]
 #: The partial-observability table's.
 PO_STEPS, PO_SEEDS = 500_000, [0, 1, 2]
-PARTNERS = ("batched-greedy", "random", "stay", "bc-human")
+PARTNERS = ("batched-greedy", "random", "stay", "bc-human", "bc-proxy")
+#: The partners the script builds itself: the held-out human proxy of a kitchen.
+PROXY = "bc-proxy"
 FIGURES = Path("docs/rl_baselines")
 
 
@@ -145,12 +147,26 @@ def classic(args, seeds: list[int]) -> dict:
     return out
 
 
+def _partner(name: str, kitchen: str):
+    """A partner of :data:`PARTNERS` for ``evaluate_with_partner``: a batch-partner name, or
+    for :data:`PROXY` the kitchen's held-out human proxy (``agents.bc``)."""
+    if name != PROXY:
+        return name
+    from agents.bc import BCBatchPartner, checkpoint_path
+
+    return BCBatchPartner(path=checkpoint_path(kitchen, held_out=True))
+
+
 def _evaluate_classic(args, folder: Path, seeds: list[int]) -> dict:
-    """The returns of a run's seeds: the cross-play matrix over its seeds and the held-out
-    partners (seat 0 against seat 1), and beside ``bc-human`` in seat 1 (``bc_human``) and
-    in seat 0 (``bc_human_seat1``: the policy in seat 1)."""
+    """The returns of a run's seeds: the cross-play matrix over its seeds and the partners
+    it did not train with (seat 0 against seat 1), and beside ``bc-human`` and beside the
+    held-out human proxy with the policy in seat 0 (``bc_human``, ``proxy``) and in seat 1
+    (``bc_human_seat1``, ``proxy_seat1``)."""
     trainer, params = _load(folder, seeds)
-    sp, xp, bc, bc1, greedy = [], [], [], [], []
+    kitchen = trainer.cfg.layout
+    sp, xp, greedy = [], [], []
+    beside: dict[str, list[float]] = {k: [] for k in ("bc_human", "bc_human_seat1", "proxy",
+                                                      "proxy_seat1")}
     matrix = np.zeros((len(seeds), len(seeds) + len(PARTNERS)))
     for i, p in enumerate(params):
         for j, q in enumerate(params):
@@ -158,29 +174,31 @@ def _evaluate_classic(args, folder: Path, seeds: list[int]) -> dict:
                                             ).mean()
         for k, partner in enumerate(PARTNERS):
             matrix[i, len(seeds) + k] = jax_ppo.evaluate_with_partner(
-                trainer, p, partner, args.episodes, seed=i).mean()
+                trainer, p, _partner(partner, kitchen), args.episodes, seed=i).mean()
         sp.append(matrix[i, i])
         others = [matrix[i, j] for j in range(len(seeds)) if j != i]
         if others:
             xp.append(float(np.mean(others)))
         greedy.append(matrix[i, len(seeds)])
-        bc.append(matrix[i, len(seeds) + PARTNERS.index("bc-human")])
-        bc1.append(float(jax_ppo.evaluate_with_partner(trainer, p, "bc-human", args.episodes,
-                                                       seed=i, seat=1).mean()))
-    return {"self_play": sp, "cross_play": xp, "bc_human": bc, "bc_human_seat1": bc1,
-            "greedy": greedy, "matrix": matrix.tolist()}
+        for key, name in (("bc_human", "bc-human"), ("proxy", PROXY)):
+            beside[key].append(matrix[i, len(seeds) + PARTNERS.index(name)])
+            beside[f"{key}_seat1"].append(float(jax_ppo.evaluate_with_partner(
+                trainer, p, _partner(name, kitchen), args.episodes, seed=i, seat=1).mean()))
+    return {"self_play": sp, "cross_play": xp, **beside, "greedy": greedy,
+            "matrix": matrix.tolist()}
 
 
-def beside_bc(cls: dict) -> list[str]:
-    """Sentences comparing PPO_BC with self-play PPO beside ``bc-human`` per kitchen (each
-    seed's return averaged over both seats; Welch's t over seeds, Holm over the kitchens)."""
+def beside_bc(cls: dict, key: str = "bc_human") -> list[str]:
+    """Sentences comparing PPO_BC with self-play PPO per kitchen beside ``bc-human`` (``key``
+    ``"bc_human"``) or the held-out human proxy (``"proxy"``): each seed's return averaged
+    over both seats; Welch's t over seeds, Holm over the kitchens."""
     from scipy.stats import ttest_ind
     from statsmodels.stats.multitest import multipletests
 
     rows = []
     for kitchen, r in cls.items():
-        sp = np.add(r["bc_human"], r["bc_human_seat1"]) / 2
-        bc = np.add(r["ppo_bc"]["bc_human"], r["ppo_bc"]["bc_human_seat1"]) / 2
+        sp = np.add(r[key], r[f"{key}_seat1"]) / 2
+        bc = np.add(r["ppo_bc"][key], r["ppo_bc"][f"{key}_seat1"]) / 2
         p = (ttest_ind(bc, sp, equal_var=False).pvalue
              if len(sp) > 1 and np.std(sp) + np.std(bc) > 0 else 1.0)
         rows.append((kitchen, float(bc.mean() - sp.mean()), p))
@@ -189,17 +207,16 @@ def beside_bc(cls: dict) -> list[str]:
              for (k, d, _), q in zip(rows, holm, strict=True) if q < 0.05]
     better = [text for d, text in found if d > 0]
     worse = [text for d, text in found if d < 0]
-    return [
-        f"- Beside `bc-human` (both seats), PPO_BC against self-play PPO ({len(rows)} "
-        "kitchens, Welch's t over seeds, Holm): "
-        + (f"higher on {'; '.join(better)}" if better else "higher on none")
-        + (f", lower on {'; '.join(worse)}" if worse else "") + ".",
-        "- Carroll et al. report PPO_BC ahead of self-play PPO beside their human proxy, a "
-        "behaviour-cloned model trained on held-out games; the partner here is the same "
-        "`bc-human` PPO_BC trained with, its training partner, not a held-out one. A "
-        "kitchen where the two do not differ is not shown to be equal (no equivalence test "
-        "at this many seeds).",
-    ]
+    partner = "`bc-human`" if key == "bc_human" else "the held-out human proxy"
+    first = (f"- Beside {partner} (both seats), PPO_BC against self-play PPO ({len(rows)} "
+             "kitchens, Welch's t over seeds, Holm): "
+             + (f"higher on {'; '.join(better)}" if better else "higher on none")
+             + (f", lower on {'; '.join(worse)}" if worse else "") + ".")
+    if key == "bc_human":
+        return [first, "- `bc-human` is PPO_BC's training partner, so this row favours it."]
+    return [first, "- Carroll et al. report PPO_BC ahead of self-play PPO beside such a "
+            "held-out proxy. A kitchen where the two do not differ is not shown to be equal "
+            "(no equivalence test at this many seeds)."]
 
 
 def _curve(folder: Path) -> tuple[list[float], list[float]]:
@@ -511,6 +528,22 @@ def write(args, cls: dict, po_tables: dict, seeds: list[int], po_seeds: list[int
             "",
             *beside_bc(cls),
             "",
+            "### Beside the held-out human proxy",
+            "",
+            "The same policies beside a partner none of them met in training: the held-out "
+            "human proxy, the `bc-human` net cloned from the other half of the 2019 human "
+            "games (Overcooked-AI's test trials, which `bc-human` never saw; "
+            "`agents.bc.checkpoint_path(kitchen, held_out=True)`), as Carroll et al. evaluate.",
+            "",
+            "| kitchen | self-play PPO + proxy, policy in seat 0 | policy in seat 1 | "
+            "PPO_BC + proxy, policy in seat 0 | policy in seat 1 |",
+            "|---|---|---|---|---|",
+            *[f"| {k} | {_cell(r['proxy'])} | {_cell(r['proxy_seat1'])} | "
+              f"{_cell(r['ppo_bc']['proxy'])} | {_cell(r['ppo_bc']['proxy_seat1'])} |"
+              for k, r in cls.items()],
+            "",
+            *beside_bc(cls, "proxy"),
+            "",
             "Published numbers to compare with, at their budgets (not reproduced here; read "
             "them in the sources, which give them as figures rather than tables): Carroll et "
             "al., *On the Utility of Learning about Humans for Human-AI Coordination*, NeurIPS "
@@ -527,7 +560,7 @@ def write(args, cls: dict, po_tables: dict, seeds: list[int], po_seeds: list[int
             "Rows: the IPPO policy of each seed in seat 0; columns: its partner in seat 1, "
             "the policies of the training seeds (the diagonal is self-play) and held-out "
             "partners none of them trained with (the scripted greedy cook, a random and a "
-            "standing partner, `bc-human`).",
+            "standing partner, `bc-human`, and `bc-proxy`: the held-out human proxy).",
             "",
         ]
         m = np.asarray(cls[next(iter(cls))]["matrix"])

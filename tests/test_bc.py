@@ -238,3 +238,24 @@ def test_training_command_is_seeded_and_writes_a_playable_checkpoint(tmp_path, c
                  str(tmp_path / "missing.pickle")]) == 2
     assert "missing.pickle" in capsys.readouterr().err
 
+
+
+@pytest.mark.parametrize("kitchen", kitchens())
+def test_held_out_proxies_were_cloned_from_the_other_human_games(kitchen):
+    """Each kitchen's held-out human proxy (``checkpoint_path(..., held_out=True)``) was
+    trained on the trials ``bc-human`` was only validated on, and the other way round, so
+    a policy trained beside ``bc-human`` meets in it a partner it never trained with."""
+    net, proxy = load_net(checkpoint_path(kitchen)), load_net(checkpoint_path(kitchen, True))
+    assert proxy.kitchen == net.kitchen == kitchen
+    assert "--trials clean_train_trials.pickle --test-trials clean_test_trials" in \
+        net.meta["command"]
+    assert "--trials clean_test_trials.pickle --test-trials clean_train_trials" in \
+        proxy.meta["command"]
+    assert proxy.meta["train_action_counts"] == net.meta["test_action_counts"]
+    assert not np.allclose(net.weights[0][0], proxy.weights[0][0])
+    readme = " ".join((checkpoint_path(kitchen, True).parents[1] / "README.md").read_text().split())
+    assert f"{kitchen} {proxy.meta['validation']['full']['accuracy']:.3f}" in readme
+    engine = VectorEngine(load_layout(kitchen, old_dynamics=True), 4)
+    actions = BCBatchPartner(seed=0, path=checkpoint_path(kitchen, True)).act_batch(
+        None, engine, 1)
+    assert actions.shape == (4,) and ((actions >= 0) & (actions < 6)).all()

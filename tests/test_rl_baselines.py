@@ -73,10 +73,18 @@ def test_ppo_bc_comparison_averages_both_seats_and_names_holm_survivors():
                             "(2 kitchens, Welch's t over seeds, Holm): higher on cramped_room "
                             "(+20.0, Holm p = 0.")
     assert "coordination_ring" not in first and "lower on" not in first
-    assert "not a held-out one" in caveat
+    assert "training partner" in caveat
     cls["cramped_room"]["ppo_bc"] = {"bc_human": [0.0, 0.5, 1.0],
                                      "bc_human_seat1": [0.0, 0.5, 1.0]}
     assert "higher on none, lower on cramped_room (-10.5" in rl.beside_bc(cls)[0]
+    # the same comparison beside the held-out proxy reads the proxy's returns
+    for r in cls.values():
+        r["proxy"], r["proxy_seat1"] = r.pop("bc_human"), r.pop("bc_human_seat1")
+        b = r["ppo_bc"]
+        b["proxy"], b["proxy_seat1"] = b.pop("bc_human"), b.pop("bc_human_seat1")
+    first, caveat = rl.beside_bc(cls, "proxy")
+    assert first.startswith("- Beside the held-out human proxy (both seats)")
+    assert "lower on cramped_room (-10.5" in first and "no equivalence test" in caveat
 
 
 def test_po_cells_count_the_seeds_that_cook():
