@@ -482,8 +482,8 @@ def write(args, cls: dict, po_tables: dict, seeds: list[int], po_seeds: list[int
         "",
         "Returns are the sparse team return of a 400-tick episode (20 per soup) with both "
         f"seats sampling from their policies, mean of {args.episodes} episodes per seed, then "
-        "mean ± 95% t-interval over seeds. All partners here are programs: `bc-human` is a "
-        "behaviour-cloned model of the 2019 human players, not people.",
+        "mean ± 95% t-interval over seeds. All partners here are programs: `bc-human` and its "
+        "held-out proxy are behaviour-cloned models of the 2019 human players, not people.",
         "",
     ]
     if cls:
