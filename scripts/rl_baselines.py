@@ -43,16 +43,15 @@ PO_LAYOUT = "cramped_room"
 #: (view, model, policy) trained there in the order they are trained, and why those cells.
 PO_MORE = {"counter_circuit_o_1order": {
     "steps": 3_000_000, "seeds": (0, 1, 2, 3, 4),
-    "cells": (("full", "strict", "ff"), ("D4", "strict", "ff"), ("V3", "strict", "ff"),
-              ("full", "strict", "ff-belief"), ("D4", "strict", "ff-belief"),
-              ("V3", "strict", "ff-belief"), ("V3", "strict", "gru")),
-    "why": "Here only the question the table asks most directly: what a smaller view (D4, V3) "
+    "cells": tuple((view, "strict", policy) for policy in ("ff", "ff-belief")
+                   for view in ("full", "D6", "D4", "V3")) + (("V3", "strict", "gru"),),
+    "why": "Here only the question the table asks most directly: what each smaller view "
            "under `strict` costs a feed-forward policy and what belief channels win back, "
            "with the belief channels under the full view as their control (there they carry "
            "nothing the observation does not show, so a gain there is not one of memory), "
-           "five seeds each, and a GRU policy at V3 (memory it learns). The GRU under the "
-           "full view and D4, D6 and the `paper` model did not fit the cores' time at this "
-           "kitchen's budget."}}
+           "five seeds each, and a GRU policy at V3 (memory it learns). The GRU at the other "
+           "views and the `paper` model did not fit the cores' time at this kitchen's "
+           "budget."}}
 POLICY_NAMES = {"ff": "feed-forward", "gru": "GRU", "ff-belief": "feed-forward + belief"}
 #: The classic table's budget by default: env steps per seed and the seeds.
 STEPS, SEEDS = 1_000_000, [0, 1, 2, 3, 4]

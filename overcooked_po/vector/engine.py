@@ -814,8 +814,8 @@ class VectorEngine:
         if self.backend == "numba":
             self._compiled_observe(np.arange(p), idx, out.reshape(p, n, -1))
         else:
-            for k in range(p):
-                self.observe(k, idx, out=out[k])
+            for k in range(p):  # all games: the held objects' entries are cached
+                self.observe(k, None if games is None else idx, out=out[k])
         return out
 
     def _compiled_observe(self, agents: np.ndarray, idx: np.ndarray, out: np.ndarray) -> None:
