@@ -48,19 +48,40 @@ from ..visibility import (
     mask_table,
 )
 from . import kernels
+from .kernels import (
+    COOK_START,
+    COUNTER,
+    DELIVERED,
+    DISH,
+    DISPENSER,
+    DROP,
+    FLOOR,
+    ID,
+    INTERACT,
+    KIND,
+    NONE,
+    ONION,
+    ONIONS,
+    PICKUP,
+    PLATED,
+    POT,
+    POTTED,
+    READY,
+    SOUP,
+    STATION,
+    TICK,
+    TIME,
+    TOMATO,
+    TOMATOES,
+)
 
 KINDS = (None, "onion", "tomato", "dish", "soup")
-NONE, ONION, TOMATO, DISH, SOUP = range(5)
-KIND, ID, ONIONS, TOMATOES, TICK, TIME = range(6)
 #: The record of an empty slot.
 EMPTY = np.array([NONE, -1, 0, 0, -1, -1], np.int64)
-FLOOR, COUNTER, POT, STATION, DISPENSER = range(5)
 _TERRAIN_CODE = {" ": FLOOR, "X": COUNTER, "P": POT, "S": STATION, "O": DISPENSER,
                  "T": DISPENSER, "D": DISPENSER}
 _DISPENSED = {"O": ONION, "T": TOMATO, "D": DISH}
-PICKUP, DROP, POTTED, COOK_START, READY, PLATED, DELIVERED = range(7)
 assert EVENT_KINDS == ("pickup", "drop", "potted", "cook_start", "ready", "plated", "delivered")
-INTERACT = 5
 #: Largest view-mask table (bytes) built per view: 144 * floor cells * cells.
 MASK_BUDGET = 256 * 2**20
 #: ``backend`` values of :class:`VectorEngine`.

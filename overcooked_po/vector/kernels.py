@@ -19,7 +19,8 @@ from types import SimpleNamespace
 
 import numpy as np
 
-# the engine's codes (engine.py), repeated as plain ints for the compiled code
+# The codes of the engine's arrays (it imports them from here; plain ints for the compiled
+# code): object kinds, record fields, terrain, event kinds, the INTERACT action.
 NONE, ONION, TOMATO, DISH, SOUP = range(5)
 KIND, ID, ONIONS, TOMATOES, TICK, TIME = range(6)
 FLOOR, COUNTER, POT, STATION, DISPENSER = range(5)
