@@ -178,6 +178,25 @@ def test_bad_indices_are_refused_before_the_compiled_code():
             fast.observe(agent)
 
 
+@pytest.mark.parametrize("threads", [False, True], ids=["one call", "threaded"])
+def test_bad_action_in_a_late_game_changes_no_game(monkeypatch, threads):
+    """The compiled tick checks every action before it moves any game: an action out of range
+    in the last game leaves the games before it untouched, one call or cut among threads."""
+    if threads:
+        monkeypatch.setattr(engine, "THREAD_GAMES", 2)
+        monkeypatch.setattr(engine, "THREADS", 2)
+    fast = VectorEngine("cramped_room", 4, backend="numba")
+    fast.step(np.full((4, 2), 5))  # a tick in, so state arrays are not the start's
+    before = {name: getattr(fast, name).copy() for name in STATE}
+    joint = np.ones((4, 2), np.int64)
+    joint[3, 0] = -1
+    with pytest.raises(OvercookedPOError, match="action -1 for agent 0 of game 3 is invalid"):
+        fast.step(joint)
+    for name, value in before.items():
+        assert np.array_equal(getattr(fast, name), value), f"{name} changed"
+    assert fast.step(np.ones((4, 2), np.int64)).sparse.shape == (4, 2)
+
+
 def test_parallel_env_observations_from_the_compiled_code():
     """The self-play vector env on the compiled engine: each agent's block is that agent's
     observation of every game, and a bad action still names the agent."""

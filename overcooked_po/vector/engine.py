@@ -387,6 +387,16 @@ class VectorEngine:
     def check_actions(self, actions: Any) -> np.ndarray:
         """``actions`` as an int64 ``(n_games, n_players)`` array; raises ``ActionError`` naming
         the game and agent of the first action outside 0..5."""
+        a = self._action_array(actions)
+        bad = (a < 0) | (a > 5)
+        if bad.any():
+            g, i = np.argwhere(bad)[0]
+            raise self._bad_action(a, int(g), int(i))
+        return a
+
+    def _action_array(self, actions: Any) -> np.ndarray:
+        """``actions`` as a C-contiguous int64 ``(n_games, n_players)`` array, values
+        unchecked."""
         a = np.asarray(actions)
         shape = (self.n_games, self.n_players)
         if a.shape != shape or a.dtype.kind not in "iu":
@@ -394,15 +404,14 @@ class VectorEngine:
                 f"actions must be an integer array of shape {shape} (games, agents) with values "
                 f"0..5, got {a.dtype} {a.shape}"
             )
-        a = a.astype(np.int64, copy=False)
-        bad = (a < 0) | (a > 5)
-        if bad.any():
-            g, i = np.argwhere(bad)[0]
-            raise ActionError(
-                f"action {int(a[g, i])} for agent {int(i)} of game {int(g)} is invalid; valid "
-                "actions are the integers 0..5 (0 N, 1 S, 2 E, 3 W, 4 STAY, 5 INTERACT)"
-            )
-        return a
+        return np.ascontiguousarray(a, np.int64)
+
+    @staticmethod
+    def _bad_action(a: np.ndarray, g: int, i: int) -> ActionError:
+        return ActionError(
+            f"action {int(a[g, i])} for agent {i} of game {g} is invalid; valid actions are "
+            "the integers 0..5 (0 N, 1 S, 2 E, 3 W, 4 STAY, 5 INTERACT)"
+        )
 
     def step(self, actions: Any, events: bool = False) -> StepResult:
         """Advance every game one tick with ``actions`` (n_games, n_players) indices 0..5.
@@ -410,18 +419,22 @@ class VectorEngine:
         ``events=True`` also builds each game's ``core.Event`` list. An invalid action raises
         ``ActionError`` and changes nothing.
         """
-        a = self.check_actions(actions)
         n, p = self.n_games, self.n_players
+        compiled = self.backend == "numba" and not events
+        parts = min(THREADS, n // THREAD_GAMES) if compiled else 1
+        # one compiled call checks the actions itself; parts and the numpy code check first
+        a = self._action_array(actions) if compiled and parts < 2 else self.check_actions(actions)
         sparse = np.zeros((n, p), np.float64)
         shaped = np.zeros((n, p), np.float64)
         counts = np.zeros((n, 7), np.int64)
-        if self.backend == "numba" and not events:
-            tick, a = kernels.compiled().tick, np.ascontiguousarray(a)
+        if compiled:
+            tick = kernels.compiled().tick
             tables = self._tick_tables
-            parts = min(THREADS, n // THREAD_GAMES)
             if parts < 2:
-                tick(a, self.pos, self.ori, self.held, self.grid, self.timestep, self.next_id,
-                     self._layer, sparse, shaped, counts, *tables)
+                bad = tick(a, self.pos, self.ori, self.held, self.grid, self.timestep,
+                           self.next_id, self._layer, sparse, shaped, counts, *tables)
+                if bad >= 0:
+                    raise self._bad_action(a, *divmod(bad, p))
             else:
                 def run(lo: int, hi: int) -> None:
                     tick(a[lo:hi], self.pos[lo:hi], self.ori[lo:hi], self.held[lo:hi],

@@ -121,8 +121,11 @@ class _Batch:
         return result, engine.terminated(), engine.truncated(), np.zeros(engine.n_games, bool)
 
 
-def _infos(sparse: np.ndarray, shaped: np.ndarray, counts: np.ndarray) -> dict[str, np.ndarray]:
-    every = np.ones(sparse.shape[0], bool)
+def _infos(sparse: np.ndarray, shaped: np.ndarray, counts: np.ndarray,
+           every: np.ndarray | None = None) -> dict[str, np.ndarray]:
+    """One agent's vector infos; ``every``: the all-true mask of its keys (made if None)."""
+    if every is None:
+        every = np.ones(sparse.shape[0], bool)
     return {
         "sparse_reward": sparse, "_sparse_reward": every,
         "shaped_reward": shaped, "_shaped_reward": every,
@@ -482,7 +485,8 @@ class OvercookedPOVectorParallelEnv:
                               f"{np.asarray(actions[agent])!r}") from None
         team = result.sparse.sum(1)
         agents = self.possible_agents
-        infos = {a: _infos(result.sparse[:, i], result.shaped[:, i], result.event_counts)
+        every = np.ones(self.num_envs, bool)
+        infos = {a: _infos(result.sparse[:, i], result.shaped[:, i], result.event_counts, every)
                  for i, a in enumerate(agents)}
         obs = self._observe()
         if self._batch.mode is AutoresetMode.SAME_STEP:

@@ -104,11 +104,16 @@ def _pot(g, i, target, hk, held, grid, next_id, layer, shaped, counts, times, ru
 
 
 def _tick(actions, pos, ori, held, grid, timestep, next_id, layer, sparse, shaped, counts,
-          faced, moves, terrain, dispensed, pots, values, times, rules, rewards) -> None:
+          faced, moves, terrain, dispensed, pots, values, times, rules, rewards) -> int:
     """One tick of every game (as ``VectorEngine.step``): interactions in player order,
     movement with collisions, cooking; adds each player's rewards to ``sparse`` / ``shaped``
-    and the events by kind to ``counts``."""
+    and the events by kind to ``counts``. Returns -1, or the flat index of the first action
+    outside 0..5, found before anything changes."""
     n, p = actions.shape
+    for g in range(n):
+        for i in range(p):
+            if not 0 <= actions[g, i] <= INTERACT:
+                return g * p + i
     max_time = rewards[MAX_TIME]
     new = np.empty(p, np.int64)
     for g in range(n):
@@ -198,6 +203,7 @@ def _tick(actions, pos, ori, held, grid, timestep, next_id, layer, sparse, shape
             if changed:
                 _write_channels(layer, g, pots[k], pot, True, max_time)
         timestep[g] += 1
+    return -1
 
 
 def _observe(agents, games, pos, ori, held, timestep, layer, masks, view_of, base, pots, ranks,
@@ -222,19 +228,22 @@ def _observe(agents, games, pos, ori, held, timestep, layer, masks, view_of, bas
             here = pos[g, agent]
             seen = mask[here * 4 + ori[g, agent]]
             objects = layer[g]
+            # loops over slices, not offsets into ``o``: they compile to vector code
             for k in range(n_base):
                 o[k] = base[k]
+            shown = o[n_base:]
             for k in range(9 * n_cells):
-                o[n_base + k] = objects[k] * seen[k]
+                shown[k] = objects[k] * seen[k]
             if pots_always:
                 for k in range(pots.size):
                     for ch in range(9):
-                        o[n_base + ch * n_cells + pots[k]] = objects[ch * n_cells + pots[k]]
-            start = (var + 9) * n_cells
+                        shown[ch * n_cells + pots[k]] = objects[ch * n_cells + pots[k]]
+            urgency = o[(var + 9) * n_cells:]
+            view = o[(var + 10) * n_cells:]
             urgent = 1.0 if timestep[g] > steps_left else 0.0
             for c in range(n_cells):
-                o[start + c] = urgent
-                o[start + n_cells + c] = seen[c]
+                urgency[c] = urgent
+                view[c] = seen[c]
             for j in range(p):
                 cell = pos[g, j]
                 if hide_agents and j != agent and not seen[cell] > 0:
