@@ -33,7 +33,7 @@ sys.path.insert(0, str(ROOT))
 from baselines import jax_ppo  # noqa: E402
 from baselines.jax_ppo import Config  # noqa: E402
 from overcooked_po.files import write_figure, write_text  # noqa: E402
-from overcooked_po.layouts import CLASSIC  # noqa: E402
+from overcooked_po.layouts import CLASSIC, load  # noqa: E402
 
 PO_VIEWS = ("full", "D6", "D4", "V3")
 PO_MODELS = ("paper", "strict")
@@ -51,13 +51,27 @@ PO_MORE = {"counter_circuit_o_1order": {
            "nothing the observation does not show, so a gain there is not one of memory), "
            "five seeds each, and a GRU policy at V3 (memory it learns). The GRU at the other "
            "views and the `paper` model did not fit the cores' time at this kitchen's "
-           "budget."}}
+           "budget."},
+    "RSMM3": {
+    "steps": 3_000_000, "seeds": (0, 1, 2),
+    "cells": tuple((view, "strict", policy) for policy in ("ff", "ff-belief")
+                   for view in ("full", "D4")) + (("D4", "strict", "gru"),),
+    "why": "RSMM3 is the first graded kitchen of the study, played under the study's rules "
+           "(no dispensers: a fixed stock of onions, tomatoes and dishes on the counters; "
+           "cooking starts by itself; 50-tick cooks; a soup is worth 1 point; 930-tick "
+           "rounds). Here the full view against D4, the participants' view, under `strict`, "
+           "feed-forward against belief channels, and a GRU policy at D4, three seeds each. "
+           "Both agents act every tick (self-play), not the study's robot that acts every "
+           "fifth. The other views, the `paper` model and RSMM4-RSMM6 did not fit the cores' "
+           "time."}}
 POLICY_NAMES = {"ff": "feed-forward", "gru": "GRU", "ff-belief": "feed-forward + belief"}
 #: The classic table's budget by default: env steps per seed and the seeds.
 STEPS, SEEDS = 1_000_000, [0, 1, 2, 3, 4]
 #: The partial-observability table's.
 PO_STEPS, PO_SEEDS = 500_000, [0, 1, 2]
 PARTNERS = ("batched-greedy", "random", "stay", "bc-human", "bc-proxy")
+#: The study's graded kitchens.
+STUDY = ("RSMM3", "RSMM4", "RSMM5", "RSMM6")
 #: The partners the script builds itself: the held-out human proxy of a kitchen.
 PROXY = "bc-proxy"
 FIGURES = Path("docs/rl_baselines")
@@ -78,13 +92,39 @@ def _cell(values: list[float]) -> str:
     return f"{m:.1f} ± {h:.1f}" if len(values) > 1 else f"{m:.1f}"
 
 
-#: The sparse return of one soup per 400-tick episode: a policy that reaches it cooks.
-COOKS = 20.0
+def soup_value(layout: str) -> float:
+    """The sparse return of one full soup of onions on ``layout``."""
+    kitchen = load(layout)
+    return kitchen.recipe_value(("onion",) * kitchen.max_ingredients)
 
 
-def _cooks(values: list[float]) -> str:
+def stock_soups(layout: str) -> float:
+    """The most soups a round of ``layout`` can deliver (inf where dispensers never run
+    out)."""
+    from overcooked_po.core.rules import deliverable_soups
+
+    kitchen = load(layout)
+    return deliverable_soups(kitchen, kitchen.initial_state())
+
+
+def ceiling(layout: str) -> str:
+    """A sentence on the most a round can score where the stock runs out, else ``""``."""
+    soups = stock_soups(layout)
+    if soups == float("inf"):
+        return ""
+    return (f"The ceiling: {layout}'s stock makes at most {soups:g} soups, "
+            f"{soups * soup_value(layout):g} points a round.")
+
+
+def cooks(layout: str) -> float:
+    """The return per episode from which a seed counts as cooking on ``layout``: half a soup
+    (a soup in every other episode on average)."""
+    return soup_value(layout) / 2
+
+
+def _cooks(values: list[float], layout: str) -> str:
     """A cell of returns with how many of them cook: ``"31.2 ± 40.1 (2/5)"``."""
-    return f"{_cell(values)} ({sum(v >= COOKS for v in values)}/{len(values)})"
+    return f"{_cell(values)} ({sum(v >= cooks(layout) for v in values)}/{len(values)})"
 
 
 def _train(cfg: Config, folder: Path, seeds: list[int], train: bool = True) -> list[dict] | None:
@@ -238,7 +278,7 @@ def partial_observability(args, seeds: list[int], layout: str = PO_LAYOUT) -> di
     for view, model, policy in _cells(layout):
         if view not in args.views or model not in args.models or policy not in args.policies:
             continue
-        cfg = Config(layout=layout, old_dynamics=True, obs_type="grid", view=view,
+        cfg = Config(layout=layout, old_dynamics=layout in CLASSIC, obs_type="grid", view=view,
                      observation=model, policy=policy.removesuffix("-belief"),
                      belief=policy.endswith("-belief"), steps=steps, num_envs=args.num_envs,
                      num_steps=args.num_steps, shaping_steps=args.shaping_steps or steps)
@@ -329,6 +369,9 @@ def _po_figure(po: dict, layout: str) -> str:
                 labelled.add(policy)
             labels.append(f"{view}\n{model}")
             x += 1
+    if stock_soups(layout) < float("inf"):
+        ax.axhline(stock_soups(layout) * soup_value(layout), color="grey", ls="--", lw=1,
+                   label="ceiling (the stock's soups)")
     shift = 0.14 * (len(POLICY_NAMES) - 1)
     ax.set_xticks(np.arange(len(labels)) + shift, labels, fontsize=8)
     ax.set_ylabel("sparse return per episode")
@@ -572,9 +615,10 @@ def write(args, cls: dict, po_tables: dict, seeds: list[int], po_seeds: list[int
     for layout, po in po_tables.items():
         if po:
             lines += _po_section(po, layout, args)
-    if po_tables:
-        lines += ["Not trained: the study kitchens (RSMM3-RSMM6). Their cells did not fit the "
-                  "cores' time beside the tables above.", ""]
+    untrained = [k for k in STUDY if k not in po_tables]
+    if po_tables and untrained:
+        lines += [f"Not trained: the study kitchens {', '.join(untrained)}. Their cells did not "
+                  "fit the cores' time beside the tables above.", ""]
     return "\n".join(lines)
 
 
@@ -583,7 +627,8 @@ def _po_section(po: dict, layout: str, args) -> list[str]:
     policies = [p for p in POLICY_NAMES if any(k[2] == p for k in po)]
     steps = "/".join(f"{s:,.0f}" for s in sorted({r["steps"] for r in po.values()}))
     lines = [
-        f"## What partial observability costs ({layout}, 2019 rules)",
+        f"## What partial observability costs ({layout}, "
+        f"{'2019 rules' if layout in CLASSIC else 'study rules'})",
         "",
         f"IPPO self-play with grid observations through each view ({steps} env steps per "
         "seed), under the `paper` model (every agent and what it holds always "
@@ -591,9 +636,11 @@ def _po_section(po: dict, layout: str, args) -> list[str]:
         "too only in view): a feed-forward policy, a GRU policy (memory it learns), and a "
         "feed-forward policy given belief channels (each agent's last-seen contents of every "
         "cell beside its observation, `overcooked_po.jax.MemoryEnv`). Each cell: the sparse "
-        "return per training episode over each seed's last 5 updates (self-play, sampling, "
-        "under the view it trained with), mean ± 95% t-interval over seeds, and in brackets "
-        f"how many seeds cook (at least one soup, {COOKS:.0f} points, per episode).",
+        "return per training episode over each seed's last 5 updates that ended episodes "
+        "(self-play, sampling, under the view it trained with), mean ± 95% t-interval over "
+        "seeds, and in brackets "
+        "how many seeds cook (on average at least half a soup per episode, "
+        f"{cooks(layout):g} point{'s' if cooks(layout) != 1 else ''}).",
         "",
         "| view | model | " + " | ".join(POLICY_NAMES[p] for p in policies) + " |",
         "|---|---|" + "---|" * len(policies),
@@ -603,7 +650,7 @@ def _po_section(po: dict, layout: str, args) -> list[str]:
             if not any((view, model, p) in po for p in policies):
                 continue
             lines.append(f"| {view} | {model} | " + " | ".join(
-                _cooks(po[view, model, p]["self_play"]) if (view, model, p) in po else "-"
+                _cooks(po[view, model, p]["self_play"], layout) if (view, model, p) in po else "-"
                 for p in policies) + " |")
     name = "po.png" if layout == PO_LAYOUT else f"po_{layout}.png"
     missing = _missing(po, layout)
@@ -612,6 +659,7 @@ def _po_section(po: dict, layout: str, args) -> list[str]:
         *lines,
         "",
         *([why, ""] if why else []),
+        *([ceiling(layout), ""] if ceiling(layout) else []),
         *_same_observations(po, layout),
         *po_tests(po),
         "",

@@ -89,6 +89,29 @@ def test_ppo_bc_comparison_averages_both_seats_and_names_holm_survivors():
 
 def test_po_cells_count_the_seeds_that_cook():
     rl = _script()
-    # one soup (20 points) per 400-tick episode counts as cooking; 19.9 does not
-    assert rl._cooks([0.0, 19.9, 20.0, 95.0]).endswith("(2/4)")
-    assert rl._cooks([0.0, 19.9, 20.0, 95.0]).startswith("33.7 ± ")
+    # half a soup per episode counts as cooking: 10 points on a classic kitchen (a soup is
+    # 20), 0.5 in the study's (a soup is 1)
+    assert rl._cooks([0.0, 9.9, 10.0, 95.0], "cramped_room").endswith("(2/4)")
+    assert rl._cooks([0.0, 9.9, 10.0, 95.0], "cramped_room").startswith("28.7 ± ")
+    assert rl._cooks([0.0, 0.49, 0.5, 2.5], "RSMM3").endswith("(2/4)")
+
+
+def test_study_kitchen_cells_train_under_the_study_rules():
+    """The study kitchen's table trains on its own rules (no 2019 override) and 930-tick
+    rounds, and the page names the study kitchens left untrained."""
+    rl = _script()
+    seen = []
+    rl._train = lambda cfg, folder, seeds, train=True: seen.append(cfg) or [
+        {"final_return": 1.0, "steps_per_second": 1.0, "seed": s} for s in seeds]
+    args = rl.argparse.Namespace(po_steps=1000, full=False, views=list(rl.PO_VIEWS),
+                                 models=list(rl.PO_MODELS), policies=list(rl.POLICY_NAMES),
+                                 num_envs=8, num_steps=16, shaping_steps=None,
+                                 no_train=False, train_only=False, runs=Path("unused"))
+    po = rl.partial_observability(args, [0], "RSMM3")
+    assert seen and all(not cfg.old_dynamics and cfg.horizon is None for cfg in seen)
+    assert rl.jax_ppo.make_env(seen[0]).horizon == 930
+    section = "\n".join(rl._po_section(po, "RSMM3", args))
+    assert "(RSMM3, study rules)" in section and "half a soup per episode, 0.5 points" in section
+    assert "at most 5 soups, 5 points a round" in section  # its stock: 15 ingredients
+    assert rl.ceiling("cramped_room") == ""  # dispensers never run out
+    assert [cfg.layout for cfg in seen] == ["RSMM3"] * len(rl.PO_MORE["RSMM3"]["cells"])
