@@ -369,8 +369,9 @@ def _po_figure(po: dict, layout: str) -> str:
                 labelled.add(policy)
             labels.append(f"{view}\n{model}")
             x += 1
-    if stock_soups(layout) < float("inf"):
-        ax.axhline(stock_soups(layout) * soup_value(layout), color="grey", ls="--", lw=1,
+    soups = stock_soups(layout)
+    if soups < float("inf"):
+        ax.axhline(soups * soup_value(layout), color="grey", ls="--", lw=1,
                    label="ceiling (the stock's soups)")
     shift = 0.14 * (len(POLICY_NAMES) - 1)
     ax.set_xticks(np.arange(len(labels)) + shift, labels, fontsize=8)
@@ -626,6 +627,7 @@ def _po_section(po: dict, layout: str, args) -> list[str]:
     """The markdown of one kitchen's partial-observability table."""
     policies = [p for p in POLICY_NAMES if any(k[2] == p for k in po)]
     steps = "/".join(f"{s:,.0f}" for s in sorted({r["steps"] for r in po.values()}))
+    threshold, top = cooks(layout), ceiling(layout)
     lines = [
         f"## What partial observability costs ({layout}, "
         f"{'2019 rules' if layout in CLASSIC else 'study rules'})",
@@ -640,7 +642,7 @@ def _po_section(po: dict, layout: str, args) -> list[str]:
         "(self-play, sampling, under the view it trained with), mean ± 95% t-interval over "
         "seeds, and in brackets "
         "how many seeds cook (on average at least half a soup per episode, "
-        f"{cooks(layout):g} point{'s' if cooks(layout) != 1 else ''}).",
+        f"{threshold:g} point{'s' if threshold != 1 else ''}).",
         "",
         "| view | model | " + " | ".join(POLICY_NAMES[p] for p in policies) + " |",
         "|---|---|" + "---|" * len(policies),
@@ -659,7 +661,7 @@ def _po_section(po: dict, layout: str, args) -> list[str]:
         *lines,
         "",
         *([why, ""] if why else []),
-        *([ceiling(layout), ""] if ceiling(layout) else []),
+        *([top, ""] if top else []),
         *_same_observations(po, layout),
         *po_tests(po),
         "",

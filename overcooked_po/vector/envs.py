@@ -122,10 +122,8 @@ class _Batch:
 
 
 def _infos(sparse: np.ndarray, shaped: np.ndarray, counts: np.ndarray,
-           every: np.ndarray | None = None) -> dict[str, np.ndarray]:
-    """One agent's vector infos; ``every``: the all-true mask of its keys (made if None)."""
-    if every is None:
-        every = np.ones(sparse.shape[0], bool)
+           every: np.ndarray) -> dict[str, np.ndarray]:
+    """One agent's vector infos; ``every``: the all-true mask of its keys."""
     return {
         "sparse_reward": sparse, "_sparse_reward": every,
         "shaped_reward": shaped, "_shaped_reward": every,
@@ -309,7 +307,8 @@ class OvercookedPOVectorEnv(VectorEnv):
                 partner.reset_games(np.flatnonzero(restarted))
         s = self.seat
         rewards = result.sparse.sum(1)
-        infos = _infos(result.sparse[:, s], result.shaped[:, s], result.event_counts)
+        infos = _infos(result.sparse[:, s], result.shaped[:, s], result.event_counts,
+                       np.ones(self.num_envs, bool))
         partner_action = joint[:, self.partner_seats[0]] if len(self.partners) == 1 else (
             joint[:, self.partner_seats]
         )
