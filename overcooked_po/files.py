@@ -22,8 +22,8 @@ import io
 import json
 import math
 import os
+import secrets
 import stat
-import tempfile
 import zipfile
 from collections.abc import Iterable, Iterator
 from contextlib import contextmanager
@@ -45,7 +45,7 @@ __all__ = [
     "Batch", "OutputFolder", "atomic_write", "check_array_memory", "check_depth", "check_regular",
     "confined", "gunzip", "load_npz", "open_regular", "parse_json", "parse_toml",
     "read_bytes", "read_json", "read_text", "read_toml", "regular_files", "safe_name",
-    "TEMP_SUFFIX", "os_error_reason", "sync_folder",
+    "TEMP_SUFFIX", "os_error_reason", "sync_folder", "temp_file_beside",
     "write_bytes", "write_figure", "write_text",
 ]
 
@@ -167,13 +167,41 @@ def sync_folder(folder: Path) -> None:
         os.close(fd)
 
 
+def temp_file_beside(path: str | os.PathLike[str]) -> tuple[int, Path]:
+    """A new temporary file beside ``path`` (``.<name>.<random>.partial``), open for writing:
+    its descriptor and path. It has the permissions the final file is to have: those of the
+    regular file it replaces, else a new file's (0o666 less the process's umask, as ``open``
+    gives; not ``mkstemp``'s owner-only 0o600). Raises ``OSError``."""
+    path = Path(path)
+    flags = (os.O_WRONLY | os.O_CREAT | os.O_EXCL | getattr(os, "O_CLOEXEC", 0)
+             | getattr(os, "O_BINARY", 0))
+    for _ in range(100):
+        tmp = path.parent / f".{path.name}.{secrets.token_hex(6)}{TEMP_SUFFIX}"
+        try:
+            fd = os.open(tmp, flags, 0o666)
+            break
+        except FileExistsError:
+            continue
+    else:
+        raise OSError(errno.EEXIST, "no free temporary name", str(path.parent))
+    try:
+        old = os.stat(path)
+        if stat.S_ISREG(old.st_mode):
+            os.chmod(tmp, stat.S_IMODE(old.st_mode))
+    except FileNotFoundError:
+        pass
+    except OSError:
+        os.close(fd)
+        tmp.unlink(missing_ok=True)
+        raise
+    return fd, tmp
+
+
 def _temp_for(path: Path) -> tuple[int, Path]:
     try:
-        fd, name = tempfile.mkstemp(prefix=f".{path.name}.", suffix=TEMP_SUFFIX,
-                                    dir=path.parent)
+        return temp_file_beside(path)
     except OSError as e:
         raise WriteError(f"cannot write {str(path)!r}: {os_error_reason(e)}") from None
-    return fd, Path(name)
 
 
 @contextmanager

@@ -289,3 +289,39 @@ def test_the_manifest_is_json_of_names(tmp_path):
     out = files.OutputFolder(tmp_path)
     out.write("x/y.txt", "1")
     assert json.loads((tmp_path / files.MANIFEST).read_text()) == {"files": ["x/y.txt"]}
+
+
+def test_written_files_get_the_permissions_open_would_give_or_keep_the_old_ones(tmp_path):
+    """An atomic write is not left owner-only (a temporary file's 0o600): a new file gets
+    0o666 less the umask, as ``open`` gives it, and a replaced file keeps its mode; the
+    episode writer's files the same."""
+    import stat
+
+    from overcooked_po.data import EpisodeWriter
+    from overcooked_po.layouts import load
+
+    def mode(path) -> int:
+        return stat.S_IMODE(path.stat().st_mode)
+
+    old = os.umask(0o027)
+    try:
+        files.write_text(tmp_path / "new.txt", "a")
+        assert mode(tmp_path / "new.txt") == 0o640
+        os.umask(0o022)
+        files.write_bytes(tmp_path / "new.txt", b"b")  # replaced: keeps its mode
+        assert mode(tmp_path / "new.txt") == 0o640
+        (tmp_path / "shared.txt").write_text("x")
+        os.chmod(tmp_path / "shared.txt", 0o664)
+        files.write_text(tmp_path / "shared.txt", "y")
+        assert mode(tmp_path / "shared.txt") == 0o664
+        files.write_text(tmp_path / "fresh.txt", "z")
+        assert mode(tmp_path / "fresh.txt") == 0o644
+        kitchen = load("cramped_room")
+        with EpisodeWriter(tmp_path / "ep.jsonl", kitchen, kitchen.initial_state(),
+                           participant="p1", atomic=True):
+            pass
+        assert mode(tmp_path / "ep.jsonl") == 0o644
+    finally:
+        os.umask(old)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["ep.jsonl", "fresh.txt", "new.txt",
+                                                          "shared.txt"]

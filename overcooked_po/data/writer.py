@@ -7,7 +7,6 @@ import gzip
 import json
 import numbers
 import os
-import tempfile
 from collections.abc import Mapping, Sequence
 from datetime import datetime, timezone
 from pathlib import Path
@@ -16,6 +15,7 @@ from typing import IO, Any
 from ..core.layout import Layout
 from ..core.rules import Event, check_joint_action, deliverable_soups
 from ..core.state import GameState
+from ..files import temp_file_beside
 from .format import (
     END_REASONS,
     FORMAT,
@@ -117,9 +117,7 @@ class EpisodeWriter:
                     raise FileExistsError
                 self.path.parent.mkdir(parents=True, exist_ok=True)
                 if atomic:
-                    fd, name = tempfile.mkstemp(prefix=f".{self.path.name}.",
-                                                suffix=".partial", dir=self.path.parent)
-                    self._tmp = Path(name)
+                    fd, self._tmp = temp_file_beside(self.path)
                     self._raw = open(fd, "wb")
                 else:
                     self._raw = open(self.path, "wb" if overwrite else "xb")
