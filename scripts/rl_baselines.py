@@ -1,15 +1,23 @@
 """Regenerate ``docs/rl_baselines.md``: PPO baselines of the compiled trainer
 (``baselines.jax_ppo``) on the classic kitchens (self-play and beside ``bc-human``), the cost
-of partial observability on cramped_room and counter_circuit, and a cross-play matrix.
+of partial observability on cramped_room, counter_circuit and RSMM3, and a cross-play matrix.
 
     python scripts/rl_baselines.py                    # the budget that fits 2 CPU cores
     python scripts/rl_baselines.py --full             # the full budget: 1e7 steps, 5 seeds
     python scripts/rl_baselines.py --steps 1e6 --seeds 0 1 2 --po-steps 5e5
-    python scripts/rl_baselines.py --train-only --only po --po-kitchens counter_circuit_o_1order
+    python scripts/rl_baselines.py --no-train         # the page from the results file alone
 
-Runs go to ``--runs`` (default ``runs/rl_baselines``); a run whose parameters are there already
-is not trained again, so an interrupted regeneration resumes. The folder is locked while the
-script runs: a second regeneration on it is refused, naming the first's PID, or with
+The page is written from its results file, ``docs/rl_baselines/results.json`` beside it
+(``--out``'s name without ``.md``, with the figures): each run's settings, its training
+summaries and what it was evaluated to, by run name. A run whose settings are in the file is
+neither trained nor evaluated again; any other is trained under ``--runs`` (default
+``runs/rl_baselines``; a run whose parameters are there already is reused), evaluated, and
+recorded in the file at once, so an interrupted regeneration resumes run by run and the file is
+never half written. A run the file records with other settings (another budget, say) stops the
+script before it trains, naming the run and what changed, unless ``--replace`` (a trial with
+other settings belongs in another ``--out``). ``--no-train`` trains nothing: runs neither in
+the file nor under ``--runs`` are left out of the page. Both folders are locked while the
+script runs: a second regeneration on either is refused, naming the first's PID, or with
 ``--wait-for-lock`` waits for it and then reuses its runs. Every return is the sparse team
 return of a 400-tick episode (20 per soup), mean over ``--episodes`` games per seed, then mean
 and 95% t-interval over seeds. The classic kitchens are played under Overcooked-AI's 2019 rules
@@ -22,6 +30,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
+import math
 import os
 import platform
 import sys
@@ -36,7 +45,7 @@ from baselines import jax_ppo  # noqa: E402
 from baselines.jax_ppo import Config  # noqa: E402
 from overcooked_po.core.errors import OvercookedPOError  # noqa: E402
 from overcooked_po.evaluation.output import lock_output, say_waiting  # noqa: E402
-from overcooked_po.files import write_figure, write_text  # noqa: E402
+from overcooked_po.files import ReadError, read_json, write_figure, write_text  # noqa: E402
 from overcooked_po.layouts import CLASSIC, load  # noqa: E402
 
 PO_VIEWS = ("full", "D6", "D4", "V3")
@@ -78,7 +87,8 @@ PARTNERS = ("batched-greedy", "random", "stay", "bc-human", "bc-proxy")
 STUDY = ("RSMM3", "RSMM4", "RSMM5", "RSMM6")
 #: The partners the script builds itself: the held-out human proxy of a kitchen.
 PROXY = "bc-proxy"
-FIGURES = Path("docs/rl_baselines")
+#: The version of the results file's layout (:func:`read_results`).
+RESULTS_FORMAT = 1
 
 
 def _ci(values: list[float]) -> tuple[float, float]:
@@ -157,6 +167,109 @@ def _load(folder: Path, seeds: list[int]):
     return trainer, [first, *rest]
 
 
+def results_path(out: Path) -> Path:
+    """The results file of the page ``out``: ``docs/rl_baselines.md`` ->
+    ``docs/rl_baselines/results.json`` (the folder of its figures)."""
+    return out.with_suffix("") / "results.json"
+
+
+def read_results(path: Path) -> dict[str, dict]:
+    """Each run's entry in the results file ``path`` by run name (``{}`` if there is none
+    yet); a file that is not one is refused by name, and nothing is written."""
+    if not path.exists():
+        return {}
+    fix = "restore it (git checkout) or delete it to train and evaluate every run again"
+    try:
+        data = read_json(path, "results file")
+    except ReadError as e:
+        raise OvercookedPOError(f"{e}; {fix}") from None
+    runs = data.get("runs") if isinstance(data, dict) else None
+    if (not isinstance(data, dict) or data.get("format") != RESULTS_FORMAT
+            or not isinstance(runs, dict)
+            or not all(isinstance(v, dict) and {"config", "seeds", "summaries"} <= v.keys()
+                       for v in runs.values())):
+        raise OvercookedPOError(
+            f"results file {str(path)!r} is not a results file of format {RESULTS_FORMAT} "
+            "(an object with 'format' and 'runs', each run with its 'config', 'seeds' and "
+            f"'summaries'); {fix}")
+    for name, run in runs.items():
+        try:
+            run["settings"] = _config(run["config"])
+        except (TypeError, OvercookedPOError) as e:
+            raise OvercookedPOError(f"results file {str(path)!r}: run {name!r} has settings "
+                                    f"that are not a run's ({e}); {fix}") from None
+    return runs
+
+
+def _config(settings: dict) -> Config:
+    """The settings of a results entry as a run's :class:`Config` (seed 0; settings added
+    to ``Config`` since the entry was written take their defaults)."""
+    if not isinstance(settings, dict):
+        raise TypeError(f"not an object: {settings!r}")
+    return Config(**{**settings, "seed": 0})
+
+
+def _save_results(path: Path, runs: dict[str, dict]) -> None:
+    saved = {name: {k: v for k, v in run.items() if k != "settings"}
+             for name, run in sorted(runs.items())}
+    text = json.dumps({"format": RESULTS_FORMAT, "runs": saved}, indent=1, allow_nan=False)
+    write_text(path, text + "\n")
+
+
+def _settings(cfg: Config) -> dict:
+    """A run's settings as the results file holds them (the seed is the entry's list)."""
+    out = dataclasses.asdict(cfg)
+    del out["seed"]
+    return out
+
+
+def _changes(entry: dict, settings: Config, want: dict) -> list[str]:
+    """How a recorded run's settings differ from ``settings`` and ``want``:
+    ``"steps 500000 -> 1000000"`` for each."""
+    old = entry["settings"]
+    out = [f"{f.name} {getattr(old, f.name)!r} -> {getattr(settings, f.name)!r}"
+           for f in dataclasses.fields(Config) if getattr(old, f.name) != getattr(settings,
+                                                                                  f.name)]
+    return out + [f"{k} {entry.get(k)!r} -> {v!r}" for k, v in want.items() if entry.get(k) != v]
+
+
+def _run(args, name: str, cfg: Config, seeds: list[int], evaluate=None,
+         curves: bool = False) -> dict | None:
+    """The results of run ``name``: the entry of the results file if its settings, seeds (and
+    evaluation episodes, for an evaluated run) are these; else the run trained (unless
+    ``--no-train`` and it is not under ``--runs``), evaluated with ``evaluate(args, folder,
+    seeds)`` and recorded. A recorded run with other settings is replaced only with
+    ``--replace``. None when it is not to be trained, or with ``--train-only``."""
+    want: dict = {"seeds": list(seeds)}
+    if evaluate is not None:
+        want["episodes"] = args.episodes
+    old = args.results.get(name)
+    if old is not None:
+        changed = _changes(old, dataclasses.replace(cfg, seed=0), want)
+        if not changed:
+            return old
+        if not args.replace:
+            raise OvercookedPOError(
+                f"run {name!r} is recorded in {str(args.results_file)!r} with other settings "
+                f"({'; '.join(changed)}); pass --replace to train it anew in its place, or "
+                "--out another page for other settings")
+    folder = args.runs / name
+    summaries = _train(cfg, folder, seeds, train=not args.no_train)
+    if summaries is None or args.train_only:
+        return None
+    entry = {"config": _settings(cfg), **want, "summaries": summaries,
+             "trained_on": {"cpus": os.cpu_count(), "machine": platform.machine(),
+                            "python": platform.python_version()},
+             "settings": dataclasses.replace(cfg, seed=0)}
+    if curves:
+        entry["curves"] = [_curve(folder / f"s{s}") for s in seeds]
+    if evaluate is not None:
+        entry["evaluation"] = evaluate(args, folder, seeds)
+    args.results[name] = entry
+    _save_results(args.results_file, args.results)
+    return entry
+
+
 def classic(args, seeds: list[int]) -> dict:
     """On each classic kitchen, IPPO self-play and PPO beside ``bc-human`` (PPO_BC), each
     evaluated with itself, in cross-play between seeds, with the scripted greedy cook and with
@@ -166,16 +279,15 @@ def classic(args, seeds: list[int]) -> dict:
         cfg = Config(layout=kitchen, old_dynamics=True, obs_type="features", view="full",
                      steps=args.steps, num_envs=args.num_envs, num_steps=args.num_steps,
                      shaping_steps=args.shaping_steps or args.steps)
-        sp_folder, bc_folder = args.runs / f"classic_{kitchen}", args.runs / f"ppo_bc_{kitchen}"
-        summaries = _train(cfg, sp_folder, seeds)
-        bc_summaries = _train(dataclasses.replace(cfg, partner="bc-human"), bc_folder, seeds)
-        if args.train_only:
+        sp = _run(args, f"classic_{kitchen}", cfg, seeds, _evaluate_classic, curves=True)
+        bc = _run(args, f"ppo_bc_{kitchen}", dataclasses.replace(cfg, partner="bc-human"),
+                  seeds, _evaluate_classic)
+        if sp is None or bc is None:
             continue
-        row = _evaluate_classic(args, sp_folder, seeds)
-        bc_row = _evaluate_classic(args, bc_folder, seeds)
-        out[kitchen] = {**row, "summaries": summaries,
-                        "curves": [_curve(sp_folder / f"s{s}") for s in seeds],
-                        "ppo_bc": {**bc_row, "summaries": bc_summaries}}
+        out[kitchen] = {**sp["evaluation"], "summaries": sp["summaries"],
+                        "curves": sp["curves"], "trained_on": sp["trained_on"],
+                        "ppo_bc": {**bc["evaluation"], "summaries": bc["summaries"],
+                                   "trained_on": bc["trained_on"]}}
     return out
 
 
@@ -251,11 +363,16 @@ def beside_bc(cls: dict, key: str = "bc_human") -> list[str]:
             "(no equivalence test at this many seeds)."]
 
 
-def _curve(folder: Path) -> tuple[list[float], list[float]]:
+def _curve(folder: Path) -> tuple[list[int], list[float | None]]:
+    """A run's learning curve: env steps and the mean sparse return of the episodes that
+    ended in each update (None where none ended)."""
     import csv
 
-    rows = list(csv.DictReader(open(folder / "curve.csv")))
-    return [float(r["steps"]) for r in rows], [float(r["return"]) for r in rows]
+    with open(folder / "curve.csv", newline="") as f:
+        rows = list(csv.DictReader(f))
+    returns = [float(r["return"]) for r in rows]
+    return ([int(float(r["steps"])) for r in rows],
+            [round(v, 3) if math.isfinite(v) else None for v in returns])
 
 
 def partial_observability(args, seeds: list[int], layout: str = PO_LAYOUT) -> dict:
@@ -275,22 +392,22 @@ def partial_observability(args, seeds: list[int], layout: str = PO_LAYOUT) -> di
                      observation=model, policy=policy.removesuffix("-belief"),
                      belief=policy.endswith("-belief"), steps=steps, num_envs=args.num_envs,
                      num_steps=args.num_steps, shaping_steps=args.shaping_steps or steps)
-        summaries = _train(cfg, args.runs / f"{prefix}_{view}_{model}_{policy}", seeds,
-                           train=not args.no_train)
-        if args.train_only or summaries is None:
+        run = _run(args, f"{prefix}_{view}_{model}_{policy}", cfg, seeds)
+        if run is None:
             continue
-        out[view, model, policy] = {"self_play": [s["final_return"] for s in summaries],
-                                    "summaries": summaries, "steps": steps}
+        out[view, model, policy] = {"self_play": [s["final_return"] for s in run["summaries"]],
+                                    "summaries": run["summaries"], "steps": steps,
+                                    "trained_on": run["trained_on"]}
     return out
 
 
-def _figures(cls: dict, po: dict, seeds: list[int]) -> list[str]:
+def _figures(cls: dict, po: dict, seeds: list[int], folder: Path) -> list[str]:
+    """Write the page's figures into ``folder``; their file names."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    FIGURES.mkdir(parents=True, exist_ok=True)
     names = []
     if cls:
         fig, axes = plt.subplots(1, len(cls), figsize=(max(6.0, 3.2 * len(cls)), 3.2),
@@ -298,7 +415,7 @@ def _figures(cls: dict, po: dict, seeds: list[int]) -> list[str]:
         axes = axes[0]
         for ax, (kitchen, r) in zip(np.atleast_1d(axes), cls.items(), strict=True):
             for s, (x, y) in zip(seeds, r["curves"], strict=True):
-                x, y = np.asarray(x), np.asarray(y)
+                x, y = np.asarray(x, float), np.asarray(y, float)  # None: nan
                 ok = np.isfinite(y)  # updates in which some episode ended
                 ax.plot(x[ok] / 1e6, y[ok], label=f"seed {s}")
             ax.set_title(kitchen, fontsize=9)
@@ -308,7 +425,7 @@ def _figures(cls: dict, po: dict, seeds: list[int]) -> list[str]:
         fig.suptitle("IPPO self-play learning curves (2019 rules, features, full view)",
                      fontsize=10)
         fig.tight_layout()
-        write_figure(fig, FIGURES / "curves.png", dpi=100)
+        write_figure(fig, folder / "curves.png", dpi=100)
         plt.close(fig)
         names.append("curves.png")
         first = next(iter(cls))
@@ -326,12 +443,12 @@ def _figures(cls: dict, po: dict, seeds: list[int]) -> list[str]:
         ax.set_title(f"Cross-play on {first}: sparse return per episode", fontsize=9)
         fig.colorbar(im, ax=ax, fraction=0.046)
         fig.tight_layout()
-        write_figure(fig, FIGURES / "crossplay.png", dpi=100)
+        write_figure(fig, folder / "crossplay.png", dpi=100)
         plt.close(fig)
         names.append("crossplay.png")
     for layout, table in po.items():
         if table:
-            names.append(_po_figure(table, layout))
+            names.append(_po_figure(table, layout, folder))
     return names
 
 
@@ -342,8 +459,9 @@ def _cells(layout: str) -> list[tuple[str, str, str]]:
     return [(v, m, p) for v in PO_VIEWS for m in PO_MODELS for p in POLICY_NAMES]
 
 
-def _po_figure(po: dict, layout: str) -> str:
-    """The bar chart of one kitchen's partial-observability table; returns its file name."""
+def _po_figure(po: dict, layout: str, folder: Path) -> str:
+    """The bar chart of one kitchen's partial-observability table, written into ``folder``;
+    returns its file name."""
     import matplotlib.pyplot as plt
 
     fig, ax = plt.subplots(figsize=(8.5, 3.2))
@@ -376,7 +494,7 @@ def _po_figure(po: dict, layout: str) -> str:
     ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.0, 1.0), frameon=False)
     fig.tight_layout()
     name = "po.png" if layout == PO_LAYOUT else f"po_{layout}.png"
-    write_figure(fig, FIGURES / name, dpi=100)
+    write_figure(fig, folder / name, dpi=100)
     plt.close(fig)
     return name
 
@@ -469,6 +587,21 @@ def _missing(po: dict, layout: str = PO_LAYOUT) -> str:
             "`--policies` choose what is trained; `-` in the table).")
 
 
+def _content_args(argv: list[str]) -> list[str]:
+    """``argv`` without the flags that do not change the page (where runs train, locking,
+    training or not, replacing, the page's own path)."""
+    out, skip = [], False
+    for a in argv:
+        if skip:
+            skip = False
+        elif a in ("--runs", "--out"):
+            skip = True
+        elif a not in ("--no-train", "--wait-for-lock", "--replace") and not a.startswith(
+                ("--runs=", "--out=")):
+            out.append(a)
+    return out
+
+
 def write(args, cls: dict, po_tables: dict, seeds: list[int], po_seeds: list[int]) -> str:
     """The markdown document (``po_tables``: each kitchen's partial-observability table)."""
     cells = [r for table in po_tables.values() for r in table.values()]
@@ -479,16 +612,22 @@ def write(args, cls: dict, po_tables: dict, seeds: list[int], po_seeds: list[int
     cpu += [r["ppo_bc"]["summaries"][0]["steps_per_cpu_second"] for r in cls.values()]
     cpu += [r["summaries"][0]["steps_per_cpu_second"] for r in cells]
     loads = [r["summaries"][0]["load_average"][0] for r in [*cls.values(), *cells]]
+    machines = [dict(m) for m in sorted({tuple(sorted(r["trained_on"].items())) for r in [
+        *cls.values(), *(r["ppo_bc"] for r in cls.values()), *cells]})]
+    cores = "/".join(str(n) for n in sorted({m["cpus"] for m in machines}))
+    where = "; ".join(f"{m['machine']}, Python {m['python']}" for m in machines)
     more = [f"{r['steps']:,.0f} per seed, seeds "
             f"{', '.join(str(x['seed']) for x in r['summaries'])}, on {k}"
             for k, table in po_tables.items() if k != PO_LAYOUT for r in list(table.values())[:1]]
     cfg = Config()
-    command = " ".join(["python", "scripts/rl_baselines.py", *sys.argv[1:]])
+    command = " ".join(["python", "scripts/rl_baselines.py", *_content_args(args.argv)])
     lines = [
         "# RL baselines",
         "",
-        f"Regenerated by `{command}` (this page, its figures and the runs "
-        "under `runs/rl_baselines`; runs already there are reused). Trainer: "
+        f"Regenerated by `{command}`, this page and its figures from the results file "
+        f"beside it, `{args.out.stem}/results.json` (each run's settings, training summaries "
+        "and evaluations; a run recorded there is not trained again, and `--no-train` "
+        "rewrites the page from the file alone). Trainer: "
         "`python -m baselines.jax_ppo` (IPPO with one "
         "policy shared by both seats, flax + optax, the whole update jitted; "
         "its docstring in `baselines/jax_ppo.py` has the settings).",
@@ -501,7 +640,7 @@ def write(args, cls: dict, po_tables: dict, seeds: list[int], po_seeds: list[int
         + "".join(f"; {m}" for m in more) + "** for the partial-observability tables. An "
         "env step "
         f"is one tick of one game (both seats act). This is what fits on "
-        f"{os.cpu_count()} shared CPU cores (no GPU) in the time available: the published "
+        f"{cores} shared CPU cores (no GPU) in the time available: the published "
         "baselines train 1e6-1e7 steps per run, so these policies are far from converged and "
         "the tables compare settings at a small budget, not final performance. The full "
         "budget of the field (1e7 steps x 5 classic kitchens x 5 seeds) is "
@@ -509,8 +648,8 @@ def write(args, cls: dict, po_tables: dict, seeds: list[int], po_seeds: list[int
         "",
         f"Training speed here: {min(rates):,.0f}-{max(rates):,.0f} env steps per second of wall "
         f"time ({min(cpu):,.0f}-{max(cpu):,.0f} per CPU-second of the process), load average "
-        f"{min(loads):.1f}-{max(loads):.1f} on the {os.cpu_count()} cores during the runs "
-        f"({platform.machine()}, Python {platform.python_version()}); "
+        f"{min(loads):.1f}-{max(loads):.1f} on the {cores} cores during the runs "
+        f"({where}); "
         f"{args.num_envs} games x {args.num_steps} ticks per update, "
         f"{cfg.update_epochs} epochs of {cfg.num_minibatches} minibatches, 64-unit tanh MLPs, "
         f"lr {cfg.lr}, shaped reward annealed from 1 to 0 over "
@@ -589,7 +728,7 @@ def write(args, cls: dict, po_tables: dict, seeds: list[int], po_seeds: list[int
             "IPPO on the same five kitchens. Both train 10-100x more steps per run than the "
             "runs here, so their returns are not comparable cell for cell.",
             "",
-            "![learning curves](rl_baselines/curves.png)",
+            f"![learning curves]({args.out.stem}/curves.png)",
             "",
             f"### Cross-play on {next(iter(cls))}",
             "",
@@ -605,7 +744,7 @@ def write(args, cls: dict, po_tables: dict, seeds: list[int], po_seeds: list[int
                   "|---|" + "---|" * len(cols)]
         for i, s in enumerate(seeds):
             lines.append(f"| seed {s} | " + " | ".join(f"{v:.1f}" for v in m[i]) + " |")
-        lines += ["", "![cross-play](rl_baselines/crossplay.png)", ""]
+        lines += ["", f"![cross-play]({args.out.stem}/crossplay.png)", ""]
     for layout, po in po_tables.items():
         if po:
             lines += _po_section(po, layout, args)
@@ -658,7 +797,7 @@ def _po_section(po: dict, layout: str, args) -> list[str]:
         *_same_observations(po, layout),
         *po_tests(po),
         "",
-        f"![partial observability on {layout}](rl_baselines/{name})",
+        f"![partial observability on {layout}]({args.out.stem}/{name})",
         "",
         *([missing, ""] if missing else []),
     ]
@@ -693,42 +832,54 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--full", action="store_true", help="1e7 steps, 5 seeds, 2.5e6 shaping")
     ap.add_argument("--train-only", action="store_true", help="train what is missing, no page")
     ap.add_argument("--no-train", action="store_true",
-                    help="partial-observability table: only the runs already there")
+                    help="train nothing: the page from the results file and the runs already "
+                    "under --runs")
+    ap.add_argument("--replace", action="store_true",
+                    help="train anew a run the results file records with other settings (and "
+                    "replace its entry); without it such a run stops the script, naming it")
     ap.add_argument("--runs", type=Path, default=Path("runs/rl_baselines"))
     ap.add_argument("--wait-for-lock", action="store_true",
-                    help="if another regeneration holds --runs, wait for it (then reuse its "
-                    "runs) instead of stopping")
-    ap.add_argument("--out", type=Path, default=Path("docs/rl_baselines.md"))
+                    help="if another regeneration holds --runs or the results file's folder, "
+                    "wait for it (then reuse its runs) instead of stopping")
+    ap.add_argument("--out", type=Path, default=Path("docs/rl_baselines.md"),
+                    help="the page; its figures and results file go in the folder of its name "
+                    "without .md")
     args = ap.parse_args(argv)
+    args.argv = list(sys.argv[1:] if argv is None else argv)
+    if args.out.suffix != ".md":
+        ap.error(f"--out {str(args.out)!r} must name a markdown page (.md)")
     if args.full:
         args.steps = args.po_steps = 10_000_000
         args.seeds = args.po_seeds = [0, 1, 2, 3, 4]
         args.num_envs, args.num_steps, args.shaping_steps = 64, 256, 2_500_000
     try:
-        advice = "wait for it to finish, choose another --runs, or pass --wait-for-lock"
-        with lock_output(args.runs, args.wait_for_lock, say_waiting(ap.prog, args.runs), advice):
+        advice = ("wait for it to finish, choose another --runs and --out, or pass "
+                  "--wait-for-lock")
+        figures = args.out.with_suffix("")
+        with (lock_output(args.runs, args.wait_for_lock, say_waiting(ap.prog, args.runs),
+                          advice),
+              lock_output(figures, args.wait_for_lock, say_waiting(ap.prog, figures), advice)):
+            args.results_file = results_path(args.out)
+            args.results = read_results(args.results_file)
             return _regenerate(args)
     except OvercookedPOError as e:
         ap.error(str(e))
 
 
 def _regenerate(args) -> int:
-    """:func:`main` with ``args.runs`` locked."""
+    """:func:`main` with ``args.runs`` and the results file's folder locked."""
     cls = classic(args, args.seeds) if "classic" in args.only else {}
     po = {layout: partial_observability(args, args.po_seeds, layout)
           for layout in args.po_kitchens} if "po" in args.only else {}
     if args.train_only:
         return 0
-    _figures(cls, po, args.seeds)
-    text = write(args, cls, po, args.seeds, args.po_seeds)
-    write_text(args.out, text + "\n")
-    results = {"classic": {k: {kk: vv for kk, vv in v.items() if kk != "curves"}
-                           for k, v in cls.items()},
-               "po": {layout: {"/".join(k): v for k, v in table.items()}
-                      for layout, table in po.items()},
-               "args": {k: str(v) for k, v in vars(args).items()}}
-    write_text(args.runs / "results.json", json.dumps(results, indent=1, default=str))
-    print(f"wrote {args.out}")
+    if not cls and not any(po.values()):
+        raise OvercookedPOError(
+            f"nothing to write: no run asked for is in {str(args.results_file)!r} or under "
+            f"{str(args.runs)!r}; run without --no-train to train them")
+    _figures(cls, po, args.seeds, args.results_file.parent)
+    write_text(args.out, write(args, cls, po, args.seeds, args.po_seeds) + "\n")
+    print(f"wrote {args.out} from {args.results_file}")
     return 0
 
 

@@ -82,7 +82,7 @@ def test_a_second_regeneration_stops_naming_the_first(holder, capsys):
     assert stop.value.code == 2
     err = capsys.readouterr().err
     assert f"{str(runs)!r} is in use by another run (PID {proc.pid})" in err
-    assert "choose another --runs, or pass --wait-for-lock" in err
+    assert "choose another --runs and --out, or pass --wait-for-lock" in err
     assert not out.exists()
 
 
@@ -94,8 +94,8 @@ def test_a_regeneration_told_to_wait_runs_once_the_first_ends(holder, tmp_path):
     runs, proc = holder
     waiter = subprocess.Popen(
         [sys.executable, str(ROOT / "scripts" / "rl_baselines.py"), "--runs", str(runs),
-         "--only", "po", "--po-kitchens", "cramped_room", "--no-train", "--train-only",
-         "--wait-for-lock"], stderr=subprocess.PIPE, text=True)
+         "--out", str(tmp_path / "page.md"), "--only", "po", "--po-kitchens", "cramped_room",
+         "--no-train", "--train-only", "--wait-for-lock"], stderr=subprocess.PIPE, text=True)
     try:
         line = waiter.stderr.readline()
         assert f"waiting for the run holding {str(runs)!r} (PID {proc.pid})" in line

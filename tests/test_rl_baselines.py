@@ -4,6 +4,8 @@ returns."""
 from __future__ import annotations
 
 import importlib.util
+import json
+import os
 import sys
 from pathlib import Path
 
@@ -96,7 +98,7 @@ def test_po_cells_count_the_seeds_that_cook():
     assert rl._cooks([0.0, 0.49, 0.5, 2.5], "RSMM3").endswith("(2/4)")
 
 
-def test_study_kitchen_cells_train_under_the_study_rules():
+def test_study_kitchen_cells_train_under_the_study_rules(tmp_path):
     """The study kitchen's table trains on its own rules (no 2019 override) and 930-tick
     rounds, and the page names the study kitchens left untrained."""
     rl = _script()
@@ -106,7 +108,9 @@ def test_study_kitchen_cells_train_under_the_study_rules():
     args = rl.argparse.Namespace(po_steps=1000, full=False, views=list(rl.PO_VIEWS),
                                  models=list(rl.PO_MODELS), policies=list(rl.POLICY_NAMES),
                                  num_envs=8, num_steps=16, shaping_steps=None,
-                                 no_train=False, train_only=False, runs=Path("unused"))
+                                 no_train=False, train_only=False, runs=Path("unused"),
+                                 results={}, results_file=tmp_path / "results.json",
+                                 out=Path("docs/rl_baselines.md"))
     po = rl.partial_observability(args, [0], "RSMM3")
     assert seen and all(not cfg.old_dynamics and cfg.horizon is None for cfg in seen)
     assert rl.jax_ppo.make_env(seen[0]).horizon == 930
@@ -115,3 +119,194 @@ def test_study_kitchen_cells_train_under_the_study_rules():
     assert "at most 5 soups, 5 points a round" in section  # its stock: 15 ingredients
     assert rl.ceiling("cramped_room") == ""  # dispensers never run out
     assert [cfg.layout for cfg in seen] == ["RSMM3"] * len(rl.PO_MORE["RSMM3"]["cells"])
+
+
+def _summaries(cfg, seeds) -> list[dict]:
+    """What ``_train`` returns for a finished run, the return made up from the view."""
+    return [{"final_return": 40.0 + 10 * s - 5 * (cfg.view != "full"), "seed": s,
+             "steps_per_second": 1000.0, "steps_per_cpu_second": 900.0,
+             "load_average": [1.0, 1.0, 1.0]} for s in seeds]
+
+
+def _evaluation(args, folder, seeds) -> dict:
+    n = len(seeds)
+    return {"self_play": [100.0 + s for s in seeds], "cross_play": [90.0] * n,
+            "bc_human": [50.0] * n, "bc_human_seat1": [51.0] * n, "proxy": [40.0] * n,
+            "proxy_seat1": [41.0] * n, "greedy": [120.0] * n,
+            "matrix": [[100.0] * (n + len(_script().PARTNERS))] * n}
+
+
+def _tables(tmp_path, rl, monkeypatch, *extra: str) -> list[str]:
+    """A regeneration of cramped_room's classic row and four cells of its
+    partial-observability table, training faked."""
+    argv = ["--runs", str(tmp_path / "runs"), "--out", str(tmp_path / "docs" / "rl.md"),
+            "--kitchens", "cramped_room", "--seeds", "0", "1", "--po-seeds", "0", "1",
+            "--po-kitchens", "cramped_room", "--views", "full", "V3", "--models", "paper",
+            "--policies", "ff", "ff-belief", *extra]
+    monkeypatch.setattr(rl, "_curve", lambda folder: ([4096, 8192], [None, 20.0]))
+    return argv
+
+
+def test_the_page_is_rewritten_from_its_results_file_alone(tmp_path, monkeypatch, capsys):
+    """Every run's settings, summaries and evaluation go into the results file beside the
+    page; ``--no-train`` with no runs folder at all writes the same page and figures from the
+    file, training and evaluating nothing, on any machine; a recorded run asked for with other
+    settings stops the script unless ``--replace``."""
+    rl = _script()
+    trained = []
+    monkeypatch.setattr(rl, "_train", lambda cfg, folder, seeds, train=True: trained.append(
+        folder.name) or _summaries(cfg, seeds))
+    monkeypatch.setattr(rl, "_evaluate_classic", _evaluation)
+    argv = _tables(tmp_path, rl, monkeypatch)
+    assert rl.main(argv) == 0
+    page = (tmp_path / "docs" / "rl.md").read_text()
+    results = json.loads((tmp_path / "docs" / "rl" / "results.json").read_text())
+    assert sorted(trained) == sorted(results["runs"]) == [
+        "classic_cramped_room", "po_V3_paper_ff", "po_V3_paper_ff-belief",
+        "po_full_paper_ff", "po_full_paper_ff-belief", "ppo_bc_cramped_room"]
+    run = results["runs"]["po_V3_paper_ff"]
+    assert run["seeds"] == [0, 1] and run["config"]["view"] == "V3"
+    assert "seed" not in run["config"] and run["config"]["obs_type"] == "grid"
+    assert run["trained_on"]["cpus"] == os.cpu_count()  # the page names the machine trained on
+    assert results["runs"]["classic_cramped_room"]["episodes"] == 16
+    assert results["runs"]["classic_cramped_room"]["curves"] == [[[4096, 8192], [None, 20.0]]] * 2
+    assert "| V3 | paper | 40.0 ± 63.5 (2/2) | 40.0 ± 63.5 (2/2) |" in page  # 35 and 45
+    assert "| cramped_room | 100.5 ± 6.4 | 90.0 ± 0.0 | 120.0 ± 0.0 | 50.0 ± 0.0 |" in page
+    assert "](rl/po.png)" in page and "`rl/results.json`" in page
+    assert "--runs" not in page and "--out" not in page  # the page names what makes it
+    figures = {p.name: p.read_bytes() for p in (tmp_path / "docs" / "rl").glob("*.png")}
+    assert sorted(figures) == ["crossplay.png", "curves.png", "po.png"]
+
+    def refuse(*a, **k):
+        raise AssertionError("nothing is to be trained or evaluated")
+
+    monkeypatch.setattr(rl, "_train", refuse)
+    monkeypatch.setattr(rl, "_evaluate_classic", refuse)
+    monkeypatch.setattr(rl.platform, "python_version", lambda: "3.99.0")  # another machine:
+    monkeypatch.setattr(rl.os, "cpu_count", lambda: 64)  # the page names the one trained on
+    (tmp_path / "docs" / "rl.md").unlink()
+    for png in (tmp_path / "docs" / "rl").glob("*.png"):
+        png.unlink()
+    assert rl.main([*argv, "--no-train"]) == 0
+    assert (tmp_path / "docs" / "rl.md").read_text() == page
+    assert {p.name for p in (tmp_path / "docs" / "rl").glob("*.png")} == set(figures)
+    assert not any((tmp_path / "runs").iterdir())  # no run was ever written there
+    # other settings (another budget) stop the script before any training, naming the run
+    # and what changed: the recorded run is not lost to a trial with other settings
+    before = (tmp_path / "docs" / "rl" / "results.json").read_bytes()
+    with pytest.raises(SystemExit) as stop:
+        rl.main([*argv, "--po-steps", "1000", "--only", "po"])
+    assert stop.value.code == 2
+    err = capsys.readouterr().err
+    assert "run 'po_full_paper_ff' is recorded in" in err and "steps 500000 -> 1000" in err
+    assert "pass --replace" in err
+    assert (tmp_path / "docs" / "rl" / "results.json").read_bytes() == before
+    assert (tmp_path / "docs" / "rl.md").read_text() == page
+    # with --replace, those runs train anew and their entries are replaced
+    monkeypatch.setattr(rl, "_train", lambda cfg, folder, seeds, train=True: trained.append(
+        folder.name) or _summaries(cfg, seeds))
+    trained.clear()
+    assert rl.main([*argv, "--po-steps", "1000", "--only", "po", "--replace"]) == 0
+    assert sorted(trained) == ["po_V3_paper_ff", "po_V3_paper_ff-belief", "po_full_paper_ff",
+                               "po_full_paper_ff-belief"]
+    runs = json.loads((tmp_path / "docs" / "rl" / "results.json").read_text())["runs"]
+    assert runs["po_V3_paper_ff"]["config"]["steps"] == 1000
+    assert runs["classic_cramped_room"] == results["runs"]["classic_cramped_room"]
+    # --no-train of settings no run has: nothing to write, the page left as it was
+    monkeypatch.setattr(rl, "_train", lambda cfg, folder, seeds, train=True: None)
+    page = (tmp_path / "docs" / "rl.md").read_text()
+    with pytest.raises(SystemExit) as stop:
+        rl.main([*argv, "--no-train", "--po-steps", "2000", "--only", "po", "--replace"])
+    assert stop.value.code == 2
+    assert "nothing to write: no run asked for is in" in capsys.readouterr().err
+    assert (tmp_path / "docs" / "rl.md").read_text() == page
+
+
+def test_a_regeneration_cut_off_keeps_every_run_it_finished(tmp_path, monkeypatch):
+    """Each run is recorded as soon as it is evaluated: a regeneration that dies in the
+    second run's evaluation leaves the first in the results file, and the next one trains
+    and evaluates only what is missing."""
+    rl = _script()
+    trained, evaluated = [], []
+    monkeypatch.setattr(rl, "_train", lambda cfg, folder, seeds, train=True: trained.append(
+        folder.name) or _summaries(cfg, seeds))
+
+    def dies_on_ppo_bc(args, folder, seeds):
+        if folder.name.startswith("ppo_bc"):
+            raise KeyboardInterrupt
+        evaluated.append(folder.name)
+        return _evaluation(args, folder, seeds)
+
+    monkeypatch.setattr(rl, "_evaluate_classic", dies_on_ppo_bc)
+    argv = _tables(tmp_path, rl, monkeypatch, "--only", "classic")
+    with pytest.raises(KeyboardInterrupt):
+        rl.main(argv)
+    path = tmp_path / "docs" / "rl" / "results.json"
+    assert list(json.loads(path.read_text())["runs"]) == ["classic_cramped_room"]
+    assert not (tmp_path / "docs" / "rl.md").exists()
+    assert not list((tmp_path / "docs" / "rl").glob(".*"))  # no lock or temporary file left
+    trained.clear()
+    evaluated.clear()
+    monkeypatch.setattr(rl, "_evaluate_classic", lambda args, folder, seeds: evaluated.append(
+        folder.name) or _evaluation(args, folder, seeds))
+    assert rl.main(argv) == 0
+    assert trained == evaluated == ["ppo_bc_cramped_room"]
+    assert sorted(json.loads(path.read_text())["runs"]) == ["classic_cramped_room",
+                                                            "ppo_bc_cramped_room"]
+
+
+@pytest.mark.parametrize("text, why", [
+    ("{not json", "not JSON"),
+    ('{"format": 2, "runs": {}}', "is not a results file of format 1"),
+    ('{"format": 1, "runs": {"po_full_paper_ff": {"config": {"lr2": 1}, "seeds": [0], '
+     '"summaries": []}}}', "run 'po_full_paper_ff' has settings that are not a run's"),
+    ('{"format": 1, "runs": {"po_full_paper_ff": {"config": {"policy": "lstm"}, "seeds": [0], '
+     '"summaries": []}}}', "policy 'lstm' is invalid"),
+    ('{"format": 1, "runs": {"po_full_paper_ff": {"seeds": [0]}}}', "each run with its"),
+    ("[1, 2]", "is not a results file"),
+])
+def test_a_results_file_that_is_not_one_is_refused_by_name(tmp_path, monkeypatch, capsys,
+                                                           text, why):
+    """A damaged results file stops the script before any work, naming the file and what
+    to do; the file is left as it was and no page is written."""
+    rl = _script()
+    monkeypatch.setattr(rl, "_train", lambda *a, **k: pytest.fail("trained"))
+    path = tmp_path / "docs" / "rl" / "results.json"
+    path.parent.mkdir(parents=True)
+    path.write_text(text)
+    with pytest.raises(SystemExit) as stop:
+        rl.main(_tables(tmp_path, rl, monkeypatch))
+    assert stop.value.code == 2
+    err = capsys.readouterr().err
+    assert f"results file {str(path)!r}" in err and why in err and "git checkout" in err
+    assert path.read_text() == text and not (tmp_path / "docs" / "rl.md").exists()
+
+
+def test_the_page_must_be_markdown(tmp_path, capsys):
+    with pytest.raises(SystemExit) as stop:
+        _script().main(["--out", str(tmp_path / "page.txt"), "--no-train"])
+    assert stop.value.code == 2
+    assert f"--out {str(tmp_path / 'page.txt')!r} must name a markdown page (.md)" in \
+        capsys.readouterr().err
+
+
+@pytest.mark.slow
+def test_a_real_regeneration_is_rewritten_from_its_results_file(tmp_path):
+    """Short real runs (training and evaluation): the page written from the results file
+    alone, after the runs folder is gone, is the page the training wrote, byte for byte."""
+    rl = _script()
+    out = tmp_path / "docs" / "rl.md"
+    argv = ["--runs", str(tmp_path / "runs"), "--out", str(out), "--kitchens", "cramped_room",
+            "--seeds", "0", "--steps", "4096", "--episodes", "1", "--po-seeds", "0",
+            "--po-steps", "4096", "--po-kitchens", "cramped_room", "--views", "V3",
+            "--models", "strict", "--policies", "ff", "--num-envs", "8", "--num-steps", "16"]
+    assert rl.main(argv) == 0
+    page, results = out.read_text(), (out.parent / "rl" / "results.json").read_bytes()
+    assert "| V3 | strict |" in page and "| cramped_room |" in page
+    import shutil
+
+    shutil.rmtree(tmp_path / "runs")
+    out.unlink()
+    assert rl.main([*argv, "--no-train"]) == 0
+    assert out.read_text() == page
+    assert (out.parent / "rl" / "results.json").read_bytes() == results
