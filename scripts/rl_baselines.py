@@ -89,6 +89,9 @@ STUDY = ("RSMM3", "RSMM4", "RSMM5", "RSMM6")
 PROXY = "bc-proxy"
 #: The version of the results file's layout (:func:`read_results`).
 RESULTS_FORMAT = 1
+#: What an evaluated run's entry holds (:func:`_evaluate_classic`).
+EVALUATION = frozenset({"self_play", "cross_play", "bc_human", "bc_human_seat1", "proxy",
+                        "proxy_seat1", "greedy", "matrix"})
 
 
 def _ci(values: list[float]) -> tuple[float, float]:
@@ -198,7 +201,28 @@ def read_results(path: Path) -> dict[str, dict]:
         except (TypeError, OvercookedPOError) as e:
             raise OvercookedPOError(f"results file {str(path)!r}: run {name!r} has settings "
                                     f"that are not a run's ({e}); {fix}") from None
+        seeds, summaries = run["seeds"], run["summaries"]
+        if (not isinstance(seeds, list) or not seeds
+                or not all(isinstance(x, int) and not isinstance(x, bool) for x in seeds)
+                or not isinstance(summaries, list) or len(summaries) != len(seeds)
+                or not all(isinstance(x, dict) for x in summaries)):
+            raise OvercookedPOError(
+                f"results file {str(path)!r}: run {name!r} needs 'seeds', a list of whole "
+                f"numbers, and one summary object per seed in 'summaries'; got seeds "
+                f"{seeds!r} and {_count(summaries)}; {fix}")
+        evaluation = run.get("evaluation", {})
+        missing = (sorted(EVALUATION - evaluation.keys()) if isinstance(evaluation, dict)
+                   else sorted(EVALUATION))
+        if "evaluation" in run and missing:
+            raise OvercookedPOError(f"results file {str(path)!r}: run {name!r} has an "
+                                    f"'evaluation' without {missing}; {fix}")
     return runs
+
+
+def _count(summaries) -> str:
+    if isinstance(summaries, list):
+        return f"{len(summaries)} summaries"
+    return f"summaries {summaries!r}"
 
 
 def _config(settings: dict) -> Config:

@@ -262,6 +262,14 @@ def test_a_regeneration_cut_off_keeps_every_run_it_finished(tmp_path, monkeypatc
      '"summaries": []}}}', "run 'po_full_paper_ff' has settings that are not a run's"),
     ('{"format": 1, "runs": {"po_full_paper_ff": {"config": {"policy": "lstm"}, "seeds": [0], '
      '"summaries": []}}}', "policy 'lstm' is invalid"),
+    ('{"format": 1, "runs": {"po_full_paper_ff": {"config": {}, "seeds": [0, 1], '
+     '"summaries": [{}]}}}', "one summary object per seed in 'summaries'; got seeds [0, 1] "
+     "and 1 summaries"),
+    ('{"format": 1, "runs": {"po_full_paper_ff": {"config": {}, "seeds": "0", '
+     '"summaries": 5}}}', "got seeds '0' and summaries 5"),
+    ('{"format": 1, "runs": {"classic_cramped_room": {"config": {}, "seeds": [0], '
+     '"summaries": [{}], "evaluation": {"self_play": [1]}}}}',
+     "has an 'evaluation' without ['bc_human', 'bc_human_seat1', 'cross_play', 'greedy', "),
     ('{"format": 1, "runs": {"po_full_paper_ff": {"seeds": [0]}}}', "each run with its"),
     ("[1, 2]", "is not a results file"),
 ])
