@@ -86,6 +86,18 @@ def test_a_second_regeneration_stops_naming_the_first(holder, capsys):
     assert not out.exists()
 
 
+def test_a_second_regeneration_of_one_page_stops_even_with_other_runs(holder, capsys):
+    """Two regenerations writing one page (its figures and results file share a folder) on
+    different runs folders: the second stops before any work, naming the page's folder."""
+    figures, proc = holder
+    with pytest.raises(SystemExit) as stop:
+        _script().main(["--runs", str(figures.parent / "other_runs"), "--out",
+                        str(figures.parent / f"{figures.name}.md"), "--only", "po"])
+    assert stop.value.code == 2
+    assert f"{str(figures)!r} is in use by another run (PID {proc.pid})" in capsys.readouterr().err
+    assert [p.name for p in figures.iterdir()] == [".lock"]
+
+
 @pytest.mark.slow
 def test_a_regeneration_told_to_wait_runs_once_the_first_ends(holder, tmp_path):
     """With ``--wait-for-lock`` the second regeneration says whom it waits for and goes on
