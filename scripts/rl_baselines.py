@@ -872,6 +872,10 @@ def main(argv: list[str] | None = None) -> int:
     args.argv = list(sys.argv[1:] if argv is None else argv)
     if args.out.suffix != ".md":
         ap.error(f"--out {str(args.out)!r} must name a markdown page (.md)")
+    if args.out.with_suffix("").exists() and not args.out.with_suffix("").is_dir():
+        ap.error(f"--out {str(args.out)!r} keeps its figures and results file in "
+                 f"{str(args.out.with_suffix(''))!r}, which is a file; move it or choose "
+                 "another --out")
     if args.full:
         args.steps = args.po_steps = 10_000_000
         args.seeds = args.po_seeds = [0, 1, 2, 3, 4]

@@ -296,6 +296,11 @@ def test_the_page_must_be_markdown(tmp_path, capsys):
     assert stop.value.code == 2
     assert f"--out {str(tmp_path / 'page.txt')!r} must name a markdown page (.md)" in \
         capsys.readouterr().err
+    (tmp_path / "page").write_text("a file where the page's figures would go")
+    with pytest.raises(SystemExit) as stop:
+        _script().main(["--out", str(tmp_path / "page.md"), "--no-train"])
+    assert stop.value.code == 2
+    assert f"in {str(tmp_path / 'page')!r}, which is a file" in capsys.readouterr().err
 
 
 @pytest.mark.slow
