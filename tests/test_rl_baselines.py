@@ -323,3 +323,46 @@ def test_a_real_regeneration_is_rewritten_from_its_results_file(tmp_path):
     assert rl.main([*argv, "--no-train"]) == 0
     assert out.read_text() == page
     assert (out.parent / "rl" / "results.json").read_bytes() == results
+
+
+def _cells_of(page: str) -> dict[tuple[str, str, str, str], str]:
+    """Every cell of the page's markdown tables by (section heading, row, column header),
+    the row named by its first cell (and its second where that column is the model)."""
+    cells, heading, header = {}, "", None
+    for line in page.splitlines():
+        if line.startswith("#"):
+            heading, header = line.lstrip("# "), None
+        elif not line.startswith("|"):
+            header = None
+        elif header is None:
+            header = [c.strip() for c in line.strip("|").split("|")]
+        elif not line.startswith("|---"):
+            row = [c.strip() for c in line.strip("|").split("|")]
+            keys = 2 if header[1] == "model" else 1
+            name = " ".join(row[:keys])
+            for column, value in zip(header[keys:], row[keys:], strict=True):
+                cells[heading, name, column] = value
+    return cells
+
+
+def test_every_number_of_the_results_file_is_the_one_the_page_shows(tmp_path):
+    """The page written from the committed results file alone (``--no-train``) shows, in
+    every table cell it fills, what the committed ``docs/rl_baselines.md`` shows there: the
+    recorded runs are the page's runs. It fills at least the classic kitchens' tables, the
+    cross-play matrix and cramped_room's partial-observability table."""
+    import shutil
+
+    (tmp_path / "rl_baselines").mkdir()
+    shutil.copy(ROOT / "docs" / "rl_baselines" / "results.json", tmp_path / "rl_baselines")
+    out = tmp_path / "rl_baselines.md"
+    assert _script().main(["--no-train", "--runs", str(tmp_path / "runs"), "--out",
+                           str(out)]) == 0
+    written = {k: v for k, v in _cells_of(out.read_text()).items() if v != "-"}
+    committed = _cells_of((ROOT / "docs" / "rl_baselines.md").read_text())
+    assert {k: committed.get(k) for k in written} == written
+    sections = {k[0] for k in written}
+    assert {"The classic kitchens (2019 rules)", "PPO beside bc-human (PPO_BC)",
+            "Beside the held-out human proxy", "Cross-play on cramped_room",
+            "What partial observability costs (cramped_room, 2019 rules)"} <= sections
+    po = [k for k in committed if k[0].endswith("(cramped_room, 2019 rules)")]
+    assert len(po) == 24 and all(k in written for k in po)
