@@ -197,7 +197,7 @@ def read_results(path: Path) -> dict[str, dict]:
             f"'summaries'); {fix}")
     for name, run in runs.items():
         try:
-            run["settings"] = _config(run["config"])
+            _config(run["config"])
         except (TypeError, OvercookedPOError) as e:
             raise OvercookedPOError(f"results file {str(path)!r}: run {name!r} has settings "
                                     f"that are not a run's ({e}); {fix}") from None
@@ -234,9 +234,8 @@ def _config(settings: dict) -> Config:
 
 
 def _save_results(path: Path, runs: dict[str, dict]) -> None:
-    saved = {name: {k: v for k, v in run.items() if k != "settings"}
-             for name, run in sorted(runs.items())}
-    text = json.dumps({"format": RESULTS_FORMAT, "runs": saved}, indent=1, allow_nan=False)
+    text = json.dumps({"format": RESULTS_FORMAT, "runs": dict(sorted(runs.items()))},
+                      indent=1, allow_nan=False)
     write_text(path, text + "\n")
 
 
@@ -250,7 +249,7 @@ def _settings(cfg: Config) -> dict:
 def _changes(entry: dict, settings: Config, want: dict) -> list[str]:
     """How a recorded run's settings differ from ``settings`` and ``want``:
     ``"steps 500000 -> 1000000"`` for each."""
-    old = entry["settings"]
+    old = _config(entry["config"])
     out = [f"{f.name} {getattr(old, f.name)!r} -> {getattr(settings, f.name)!r}"
            for f in dataclasses.fields(Config) if getattr(old, f.name) != getattr(settings,
                                                                                   f.name)]
@@ -283,8 +282,7 @@ def _run(args, name: str, cfg: Config, seeds: list[int], evaluate=None,
         return None
     entry = {"config": _settings(cfg), **want, "summaries": summaries,
              "trained_on": {"cpus": os.cpu_count(), "machine": platform.machine(),
-                            "python": platform.python_version()},
-             "settings": dataclasses.replace(cfg, seed=0)}
+                            "python": platform.python_version()}}
     if curves:
         entry["curves"] = [_curve(folder / f"s{s}") for s in seeds]
     if evaluate is not None:
